@@ -1,0 +1,1 @@
+"""FMI export: pythonfmu slaves, modelDescription completion, documentation and the build."""

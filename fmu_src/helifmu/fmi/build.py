@@ -1,0 +1,163 @@
+"""Build the project's FMUs with pythonfmu (``python build_fmu.py``; ``--help`` for options).
+
+Each FMU bundles the ``helifmu`` package under ``resources/`` and loads it under a private
+module name derived from a hash of its files, so the FMU runs the code it bundles even in a
+process where another version of helifmu is importable, and FMUs of different builds load
+side by side. The binary is :file:`shim.c` (see there) in front of pythonfmu's library.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import fmpy
+from pythonfmu import FmuBuilder
+
+from .docs import index_html
+
+PACKAGE = Path(__file__).resolve().parents[1]
+SHIM = Path(__file__).with_name("shim.c")
+FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+REPO = PACKAGE.parents[1]
+DEFAULT_OUT = REPO / "models"
+
+STUB = '''"""FMU entry point written by build_fmu.py: runs the helifmu bundled in this FMU."""
+import importlib
+import importlib.util
+import pathlib
+import sys
+
+_NAME = "_helifmu_{tag}"
+if _NAME not in sys.modules:
+    _root = pathlib.Path(__file__).resolve().parent / "helifmu"
+    _spec = importlib.util.spec_from_file_location(
+        _NAME, _root / "__init__.py", submodule_search_locations=[str(_root)])
+    _module = importlib.util.module_from_spec(_spec)
+    sys.modules[_NAME] = _module
+    _spec.loader.exec_module(_module)
+_slave = importlib.import_module(_NAME + ".fmi.slave")
+
+
+class {model}(_slave.{slave}):
+    """{doc}"""
+'''
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """What the build needs to know about one pythonfmu FMU."""
+
+    model: str          # modelIdentifier and class name
+    slave: str          # class in helifmu.fmi.slave
+
+
+FMUS = {"Helicopter": FmuSpec("Helicopter", "HelicopterSlave")}
+
+
+def _package_files() -> list[Path]:
+    return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def source_tag() -> str:
+    """Hash of the bundled package: the private module name of the FMU's code."""
+    h = hashlib.sha256()
+    for p in _package_files():
+        h.update(str(p.relative_to(PACKAGE)).encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def compile_shims(work: Path) -> dict[str, Path]:
+    """Compile :file:`shim.c` for linux64 (cc) and, where MinGW-w64 is installed, win64."""
+    shims = {}
+    if sys.platform.startswith("linux"):
+        out = work / "shim.so"
+        subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Werror",
+                        f"-I{FMI_HEADERS}", str(SHIM), "-o", str(out), "-ldl"], check=True)
+        shims["linux64"] = out
+    mingw = shutil.which("x86_64-w64-mingw32-gcc")
+    if mingw:
+        out = work / "shim.dll"
+        subprocess.run([mingw, "-shared", "-O2", "-std=c99", "-Wall", "-Werror",
+                        f"-I{FMI_HEADERS}", str(SHIM), "-o", str(out), "-static-libgcc"], check=True)
+        shims["win64"] = out
+    return shims
+
+
+def _install_shims(fmu: Path, model: str, shims: dict[str, Path]) -> None:
+    """Put the shim in as the FMU's binary and pythonfmu's library beside it."""
+    ext = {"linux64": ".so", "win64": ".dll"}
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            platform = item.filename.split("/")[1] if item.filename.startswith("binaries/") else None
+            if platform in shims and item.filename == f"binaries/{platform}/{model}{ext[platform]}":
+                zout.writestr(f"binaries/{platform}/pythonfmu-export{ext[platform]}", data)
+                zout.write(shims[platform], item.filename)
+            else:
+                zout.writestr(item, data)
+    tmp.replace(fmu)
+
+
+def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path) -> Path:
+    """Build one FMU into *out_dir* and return its path."""
+    from . import slave as slave_module
+
+    slave_cls = getattr(slave_module, spec.slave)
+    stage = work / spec.model
+    pkg = stage / "helifmu"
+    shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c"))
+    tag = source_tag()
+    script = stage / f"{spec.model}_{tag}.py"
+    script.write_text(STUB.format(tag=tag, model=spec.model, slave=spec.slave,
+                                  doc=slave_cls.description))
+    doc = stage / "documentation"
+    doc.mkdir()
+    (doc / "index.html").write_text(index_html(spec.model, slave_cls.description, slave_cls.table))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fmu = Path(FmuBuilder.build_FMU(
+        script, dest=out_dir / f"{spec.model}.fmu", project_files=[pkg],
+        documentation_folder=doc, needsExecutionTool=False,
+        canHandleVariableCommunicationStepSize=True,
+        canGetAndSetFMUstate=True, canSerializeFMUstate=True))
+    sys.modules.pop(script.stem, None)
+    _install_shims(fmu, spec.model, shims)
+    return fmu
+
+
+def build_all(out_dir: Path = DEFAULT_OUT, names=None) -> list[Path]:
+    """Build the FMUs called *names* (default: all) into *out_dir*."""
+    names = list(FMUS) if not names else names
+    with tempfile.TemporaryDirectory(prefix="helifmu_build_") as tmp:
+        work = Path(tmp)
+        shims = compile_shims(work)
+        return [build(FMUS[n], Path(out_dir), shims, work) for n in names]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="build_fmu.py",
+        description="Build the project's FMI 2.0 co-simulation FMUs (pythonfmu) into a folder.")
+    parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT,
+                        help=f"output folder (default: {DEFAULT_OUT})")
+    parser.add_argument("models", nargs="*", metavar="MODEL",
+                        help=f"FMUs to build (default: all of {', '.join(FMUS)})")
+    parser.add_argument("--list", action="store_true", help="list the FMUs that can be built and exit")
+    args = parser.parse_args(argv)
+    unknown = [m for m in args.models if m not in FMUS]
+    if unknown:
+        parser.error(f"unknown model(s) {', '.join(unknown)}; choose from {', '.join(FMUS)}")
+    if args.list:
+        for name, spec in FMUS.items():
+            print(f"{name}: {spec.slave}")
+        return 0
+    for fmu in build_all(args.out, args.models):
+        print(f"built {fmu}")
+    return 0

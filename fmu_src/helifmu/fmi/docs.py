@@ -1,0 +1,93 @@
+"""Documentation generated from the variable table: the FMU's ``documentation/index.html``
+and the Markdown variable table of the README (``python -m helifmu.fmi.docs``)."""
+from __future__ import annotations
+
+import html
+import sys
+
+from ..model import SINGULARITY_COS
+from ..variables import HELICOPTER, Table
+
+#: The equations as the FMU implements them (paper numbering), for people to read.
+EQUATIONS = """\
+(6)  d_H = (m_F d_O_FO3 + m_MR d_O_MRO3) / (m_F + m_MR)        centre of mass H_O along f3
+
+(14) q1' = u1    q2' = u2    q3' = u3
+     q4' = (c6 u4 - s6 u5) / c5
+     q5' = s6 u4 + c6 u5
+     q6' = u6 - s5 (c6 u4 - s6 u5) / c5
+     q7' = u7 = omega_MR                                           (motion constraint (15))
+
+(30) md2  = m_F m_MR (d_O_FO3 - d_O_MRO3)^2 / (m_F + m_MR)
+     K456 = I_F22 - I_F33 - I_MR11 + md2     K4p4 = I_F11 + I_MR11 + md2     K45 = -2 I_MR11 omega_MR
+     K546 = I_F33 - I_F11 + I_MR11 - md2     K5p5 = I_F22 + I_MR11 + md2     K54 =  2 I_MR11 omega_MR
+     K645 = I_F11 - I_F22                    K6p6 = I_F33 + 2 I_MR11
+
+(34) m u1'    = f_MR3 s5 - f_TR2 c5 s6                                m = m_F + m_MR
+     m u2'    = f_TR2 (c4 c6 - s4 s5 s6) - f_MR3 s4 c5
+     m u3'    = f_MR3 c4 c5 + f_TR2 (s4 c6 + c4 s5 s6) - m g
+     K4p4 u4' = t_MR1 + d_H f_TR2 + (K456 u6 + K45) u5
+     K5p5 u5' = t_MR2 + t_TR2 + (K546 u6 + K54) u4
+     K6p6 u6' = t_MR3 + d_O_TRO1 f_TR2 + K645 u4 u5
+
+s_i = sin q_i, c_i = cos q_i."""
+
+
+def _start(v) -> str:
+    return "calculated" if v.start is None else f"{v.start:g}"
+
+
+def markdown_table(table: Table = HELICOPTER) -> str:
+    """The variable table as Markdown (value reference, name, causality, unit, start, description)."""
+    rows = ["| vr | name | causality | unit | start | description |",
+            "|---:|---|---|---|---:|---|"]
+    for vr, v in enumerate(table):
+        rows.append(f"| {vr} | `{v.name}` | {v.causality} | {v.unit} | {_start(v)} | {v.description} |")
+    return "\n".join(rows)
+
+
+def index_html(model_name: str, description: str, table: Table = HELICOPTER) -> str:
+    """The FMU's ``documentation/index.html``."""
+    e = html.escape
+    rows = "\n".join(
+        f"<tr><td>{vr}</td><td><code>{e(v.name)}</code></td><td>{v.causality}</td>"
+        f"<td>{v.variability}</td><td>{e(v.unit)}</td><td>{_start(v)}</td><td>{e(v.description)}</td></tr>"
+        for vr, v in enumerate(table))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{e(model_name)}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:.2em .6em;border-bottom:1px solid #ccc;text-align:left}}pre{{background:#f6f6f6;padding:1em}}</style>
+</head><body>
+<h1>{e(model_name)}</h1>
+<p>{e(description)}.</p>
+<p>FMI 2.0 co-simulation. Inputs are held constant over each communication step; inside a step
+the states are integrated by an adaptive Dormand&ndash;Prince 5(4) method whose relative (and
+absolute) tolerance is the one given to fmi2SetupExperiment, else the DefaultExperiment's.
+Start values of the outputs q1&hellip;q7, u1&hellip;u6 are the initial conditions.</p>
+<h2>Errors</h2>
+<ul>
+<li>A NaN or infinite value set for any variable: fmi2Error, naming the variable.</li>
+<li>A mass or inertia that is not positive, or K4p4, K5p5, K6p6 not positive: fmi2Error at
+fmi2ExitInitializationMode, naming the parameter and the rule.</li>
+<li>|cos q5| &lt; {SINGULARITY_COS:g} (pitch &plusmn;90&deg;, the body-123 singularity of eq. (14)), or a
+step the integrator cannot complete: fmi2Discard, the FMU stays at the start of the step.</li>
+<li>A communication step size that is not positive: fmi2Error.</li>
+</ul>
+<h2>Variables</h2>
+<table><tr><th>vr</th><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}
+</table>
+<h2>Equations</h2>
+<p>Sandino, Bejar, Ollero, &ldquo;Tutorial for the application of Kane&rsquo;s Method to model a
+small-size helicopter&rdquo;, RED-UAS 2011. Frames N (inertial, n3 up), F (fuselage, body-123 angles
+q4, q5, q6) and MR (rotor, q7 about f3).</p>
+<pre>{e(EQUATIONS)}</pre>
+<h2>Host requirements</h2>
+<p>This FMU runs Python code: the host needs a Python 3 interpreter (standard library only).
+A host that is not itself Python must load libpython first (on Linux:
+<code>LD_PRELOAD=/path/to/libpython3.X.so</code>) and may need <code>PYTHONHOME</code>.</p>
+</body></html>
+"""
+
+
+if __name__ == "__main__":
+    sys.stdout.write(markdown_table() + "\n")

@@ -1,0 +1,237 @@
+"""pythonfmu slaves driven by a variable table.
+
+:class:`TableSlave` turns a :class:`helifmu.variables.Table` into FMI variables (the value
+reference of a variable is its index in the table), checks every value the host sets, keeps
+the whole state for fmi2Get/SetFMUstate, and completes modelDescription.xml from the same
+table. :class:`HelicopterSlave` adds the dynamics of :class:`helifmu.plant.HelicopterModel`.
+
+Errors: bad input is logged with the variable's name and the rule it breaks, then raised
+as :class:`FmuError`. pythonfmu 0.7.0 reports every Python exception as fmi2Fatal; the
+status shim bundled as the FMU's binary (``shim.c``) turns an ``FmuError`` into fmi2Error.
+A failed integration step (singularity, step size underflow) returns fmi2Discard and leaves
+the FMU at the start of the step.
+"""
+from __future__ import annotations
+
+import math
+
+from pythonfmu import Fmi2Slave, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+
+from .. import __version__
+from ..integrator import IntegrationError
+from ..model import ParameterError
+from ..plant import HelicopterModel, SingularityError
+from ..variables import HELICOPTER, STATES, Table
+from .description import complete_model_description
+
+#: The default experiment of every FMU of the project: 0-10 s, 0.01 s steps.
+DEFAULT_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01, tolerance=1e-6)
+
+
+class FmuError(Exception):
+    """Bad input from the host. The shim maps it to fmi2Error."""
+
+
+class TableSlave(Fmi2Slave):
+    """Base slave whose variables come from :attr:`table`; subclasses add the behaviour."""
+
+    table: Table
+    author = "helifmu developers"
+    license = "MIT"
+    version = __version__
+    default_experiment = DEFAULT_EXPERIMENT
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values = self.table.starts()
+        self.initialized = False
+        self.start_time = 0.0
+        self.tolerance = type(self).default_experiment.tolerance
+        for vr, v in enumerate(self.table):
+            self.register_variable(Real(
+                v.name,
+                start=v.start,
+                causality=Fmi2Causality[v.causality],
+                variability=Fmi2Variability[v.variability],
+                initial=Fmi2Initial[v.initial] if v.initial else None,
+                description=f"{v.description} [{v.unit}]",
+                getter=lambda vr=vr: self.values[vr],
+            ), nested=False)
+        self._update_calculated()
+
+    # -- hooks for subclasses --------------------------------------------------------------
+    def _update_calculated(self) -> None:
+        """Recompute calculated outputs from parameters (before initialization)."""
+
+    def _initialize(self) -> None:
+        """Check parameters and start values and build the model; raise FmuError."""
+
+    def _step(self, t: float, h: float) -> bool:
+        """Advance from t to t + h; return False (fmi2Discard) when the step fails."""
+        raise NotImplementedError
+
+    def _snapshot(self) -> dict:
+        return {}
+
+    def _restore(self, snap: dict) -> None:
+        pass
+
+    # -- errors ----------------------------------------------------------------------------
+    def fail(self, message: str):
+        """Log *message* as an error and raise :class:`FmuError` (fmi2Error)."""
+        self.log(message, Fmi2Status.error)
+        raise FmuError(message)
+
+    # -- FMI calls -------------------------------------------------------------------------
+    def to_xml(self, model_options: dict | None = None):
+        root = super().to_xml(model_options or {})
+        return complete_model_description(root, self.table)
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if not math.isfinite(start_time):
+            self.fail(f"startTime = {start_time!r}: must be a finite number")
+        if tolerance is not None:
+            if not (math.isfinite(tolerance) and tolerance > 0.0):
+                self.fail(f"tolerance = {tolerance!r}: must be a positive finite number")
+            self.tolerance = tolerance
+        self.start_time = start_time
+
+    def exit_initialization_mode(self):
+        self._initialize()
+        self.initialized = True
+
+    def do_step(self, current_time, step_size):
+        if not self.initialized:
+            self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            self.fail(f"communicationStepSize = {step_size!r}: must be positive and finite")
+        if not math.isfinite(current_time):
+            self.fail(f"currentCommunicationPoint = {current_time!r}: must be finite")
+        return self._step(current_time, step_size)
+
+    def get_real(self, vrs):
+        values = self.values
+        try:
+            return [values[vr] for vr in vrs]
+        except IndexError:
+            self.fail(f"fmi2GetReal: value references {list(vrs)} include one that is not a "
+                      f"Real variable of {self.modelName} (0..{len(values) - 1})")
+
+    def set_real(self, vrs, values):
+        table, n = self.table, len(self.table)
+        for vr, value in zip(vrs, values):
+            if not 0 <= vr < n:
+                self.fail(f"fmi2SetReal: value reference {vr} is not a Real variable of "
+                          f"{self.modelName} (0..{n - 1})")
+            var = table[vr]
+            if not math.isfinite(value):
+                self.fail(f"{var.name} = {value!r}: must be a finite number ({var.description}, {var.unit})")
+            if var.initial == "calculated":
+                self.fail(f"{var.name} is calculated by the FMU and cannot be set")
+            if self.initialized and var.causality != "input":
+                self.fail(f"{var.name} is a {var.causality} start value and can only be set "
+                          "before fmi2ExitInitializationMode")
+        for vr, value in zip(vrs, values):
+            self.values[vr] = float(value)
+        if not self.initialized:
+            self._update_calculated()
+
+    def _no_such(self, kind, vrs):
+        self.fail(f"{self.modelName} has no {kind} variables (value references {list(vrs)})")
+
+    def get_integer(self, vrs):
+        self._no_such("Integer", vrs)
+
+    def get_boolean(self, vrs):
+        self._no_such("Boolean", vrs)
+
+    def get_string(self, vrs):
+        self._no_such("String", vrs)
+
+    def set_integer(self, vrs, values):
+        self._no_such("Integer", vrs)
+
+    def set_boolean(self, vrs, values):
+        self._no_such("Boolean", vrs)
+
+    def set_string(self, vrs, values):
+        self._no_such("String", vrs)
+
+    def _get_fmu_state(self):
+        return {"values": list(self.values), "initialized": self.initialized,
+                "start_time": self.start_time, "tolerance": self.tolerance,
+                "model": self._snapshot() if self.initialized else None}
+
+    def _set_fmu_state(self, state):
+        self.values = list(state["values"])
+        self.start_time, self.tolerance = state["start_time"], state["tolerance"]
+        self.initialized = state["initialized"]
+        if self.initialized:
+            self._restore(state["model"])
+
+
+class HelicopterSlave(TableSlave):
+    """The seed paper's helicopter: inputs f_MR3..t_TR2, outputs q1..q7, u1..u7."""
+
+    table = HELICOPTER
+    description = ("Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and "
+                   "constant-speed main rotor, Kane's method, eqs. (14) and (34)")
+
+    _P = [HELICOPTER.vr(n) for n in HELICOPTER.names("parameter")]
+    _IN = [HELICOPTER.vr(n) for n in HELICOPTER.names("input")]
+    _X = [HELICOPTER.vr(n) for n in STATES]
+    _Q7, _U7, _OMEGA = HELICOPTER.vr("q7"), HELICOPTER.vr("u7"), HELICOPTER.vr("omega_MR")
+
+    def __init__(self, **kwargs):
+        self.model: HelicopterModel | None = None
+        super().__init__(**kwargs)
+
+    def _update_calculated(self):
+        self.values[self._U7] = self.values[self._OMEGA]
+
+    def _build(self):
+        v = self.values
+        params = {HELICOPTER[vr].name: v[vr] for vr in self._P}
+        try:
+            model = HelicopterModel(self.tolerance, **params)
+        except ParameterError as e:
+            self.fail(str(e))
+        return model
+
+    def _initialize(self):
+        model = self._build()
+        v = self.values
+        try:
+            model.set(**{HELICOPTER[vr].name: v[vr] for vr in self._X}, q7=v[self._Q7])
+        except SingularityError as e:
+            self.fail(f"initial attitude: {e}")
+        model.t = self.start_time
+        self.model = model
+        self._update_calculated()
+
+    def _step(self, t, h):
+        model, v = self.model, self.values
+        if abs(t - model.t) > 1e-9 * max(1.0, abs(t)):
+            self.fail(f"currentCommunicationPoint = {t!r} s does not match the FMU's time "
+                      f"{model.t!r} s (use fmi2SetFMUstate to go back)")
+        try:
+            model.step(h, [v[vr] for vr in self._IN], t)
+        except SingularityError as e:
+            self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
+            return False
+        except IntegrationError as e:
+            self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
+            return False
+        for vr, value in zip(self._X, model.x):
+            v[vr] = value
+        v[self._Q7] = model.q7
+        return True
+
+    def _snapshot(self):
+        return self.model.snapshot()
+
+    def _restore(self, snap):
+        self.model = self._build()
+        self.model.restore(snap)

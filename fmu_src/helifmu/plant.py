@@ -1,0 +1,126 @@
+"""The helicopter as a plain Python object: the dynamics of :mod:`helifmu.model` advanced in
+time by :class:`helifmu.integrator.DormandPrince`, with inputs held over each step.
+
+This is what the FMU's slave runs, and what tests and tools call without FMI::
+
+    >>> from helifmu.plant import HelicopterModel
+    >>> heli = HelicopterModel(tolerance=1e-8)
+    >>> heli.set(q3=10.0)
+    >>> for _ in range(100):
+    ...     heli.step(0.01, [heli.coefficients.m * heli.coefficients.g, 0, 0, 0, 0, 0])
+    >>> round(heli.get("q3"), 9)
+    10.0
+"""
+from __future__ import annotations
+
+import math
+
+from .integrator import DormandPrince, IntegrationError
+from .model import SINGULARITY_COS, Coefficients, make_rhs
+from .variables import DEFAULTS, STATES
+
+_Q5 = STATES.index("q5")
+
+
+class SingularityError(IntegrationError):
+    """The attitude reached the body-123 singularity, where eq. (14) divides by cos q5 = 0."""
+
+
+def _guard(y_old, y_new):
+    c_old, c_new = math.cos(y_old[_Q5]), math.cos(y_new[_Q5])
+    if abs(c_new) < SINGULARITY_COS or (c_old > 0.0) != (c_new > 0.0):
+        raise SingularityError(
+            f"pitch q5 = {y_new[_Q5]:.9g} rad reached the body-123 singularity "
+            f"(|cos q5| < {SINGULARITY_COS:g}): the kinematic equations (14) divide by cos q5")
+
+
+class HelicopterModel:
+    """Fuselage plus constant-speed main rotor, eqs. (14) and (34).
+
+    Parameters
+    ----------
+    tolerance : float
+        Relative (and absolute) tolerance of the integrator.
+    **params
+        Parameters named as in MODEL.md; missing ones take the defaults.
+
+    Attributes
+    ----------
+    t : float
+        Time of the state.
+    x : list of float
+        ``[q1..q6, u1..u6]``.
+    q7 : float
+        Rotor angle relative to F.
+    """
+
+    def __init__(self, tolerance: float = 1e-6, **params: float):
+        self.params = {**DEFAULTS, **params}
+        self.coefficients = Coefficients.from_parameters(**self.params)
+        self.rhs = make_rhs(self.coefficients)
+        self.integrator = DormandPrince(tolerance)
+        self.t = 0.0
+        self.x = [0.0] * len(STATES)
+        self.q7 = 0.0
+
+    def set(self, **values: float) -> None:
+        """Set states by name: any of q1..q7, u1..u6."""
+        for name, value in values.items():
+            if name == "q7":
+                self.q7 = float(value)
+            else:
+                self.x[STATES.index(name)] = float(value)
+        c5 = math.cos(self.x[_Q5])
+        if abs(c5) < SINGULARITY_COS:
+            raise SingularityError(f"q5 = {self.x[_Q5]!r} rad is at the body-123 singularity "
+                                   f"(|cos q5| < {SINGULARITY_COS:g})")
+
+    def get(self, name: str) -> float:
+        """Value of a state by name; ``u7`` is omega_MR (constraint (15))."""
+        if name == "q7":
+            return self.q7
+        if name == "u7":
+            return self.coefficients.omega_MR
+        return self.x[STATES.index(name)]
+
+    def derivatives(self, f) -> list:
+        """Right-hand side of (14) and (34) at the current state for inputs *f*."""
+        return self.rhs(self.x, list(f))
+
+    def step(self, h: float, f, t: float | None = None) -> None:
+        """Advance by *h* seconds with the inputs *f* held constant.
+
+        Parameters
+        ----------
+        h : float
+            Step size, > 0.
+        f : sequence of 6 floats
+            ``f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2``.
+        t : float, optional
+            Start time of the step (the host's communication point); default :attr:`t`.
+
+        Raises
+        ------
+        IntegrationError, SingularityError
+            The state, time and integrator are then left as they were.
+        """
+        t0 = self.t if t is None else t
+        f = list(f)
+        rhs = self.rhs
+        h_saved = self.integrator.h
+        try:
+            self.x = self.integrator.integrate(lambda y: rhs(y, f), self.x, t0, t0 + h, _guard)
+        except IntegrationError:
+            self.integrator.h = h_saved
+            raise
+        self.q7 += self.coefficients.omega_MR * h          # (14), (15): q7' = u7 = omega_MR
+        self.t = t0 + h
+
+    def snapshot(self) -> dict:
+        """Everything that determines the future: time, states and the integrator's step."""
+        return {"t": self.t, "x": list(self.x), "q7": self.q7, "h": self.integrator.h}
+
+    def restore(self, snap: dict) -> None:
+        """Return to a :meth:`snapshot`."""
+        self.t, self.x, self.q7 = snap["t"], list(snap["x"]), snap["q7"]
+        self.integrator.h = snap["h"]

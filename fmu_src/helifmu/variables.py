@@ -1,0 +1,163 @@
+"""The one table of FMU variables.
+
+Each variable's name, value reference, causality, variability, initial, start, unit and
+description is written here once. The slave code, modelDescription.xml, the FMU's
+documentation and the README table are all generated from these tables (the same idea as
+the Modelica Reference-FMUs' ``config.h``). Names follow ``MODEL.md`` and the paper.
+
+Only the standard library is used: this module runs inside the FMU.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+#: SI units used by the project, as exponents of the SI base units (FMI 2.0 ``BaseUnit``).
+UNITS: dict[str, dict[str, int]] = {
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "s": {"s": 1},
+    "1": {},
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMI 2.0 scalar Real variable.
+
+    Parameters
+    ----------
+    name : str
+        Exact name of the interface contract (MODEL.md).
+    causality : str
+        ``parameter``, ``input`` or ``output``.
+    variability : str
+        ``fixed`` (parameters), ``tunable`` or ``continuous``.
+    unit : str
+        A key of :data:`UNITS`.
+    description : str
+        Shown in modelDescription.xml and the documentation.
+    start : float or None
+        Start value; ``None`` for ``initial="calculated"`` variables.
+    initial : str or None
+        ``exact`` or ``calculated`` where FMI asks for it.
+    positive : bool
+        Physical rule checked at fmi2ExitInitializationMode: the value must be > 0.
+    depends_on : tuple of str
+        For calculated outputs: the variables they are computed from at initialization.
+    """
+
+    name: str
+    causality: str
+    variability: str
+    unit: str
+    description: str
+    start: float | None = 0.0
+    initial: str | None = None
+    positive: bool = False
+    depends_on: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self):
+        if self.unit not in UNITS:
+            raise ValueError(f"{self.name}: unknown unit {self.unit!r}")
+
+
+@dataclass(frozen=True)
+class Table:
+    """An ordered table of variables; a variable's value reference is its index."""
+
+    variables: tuple[Variable, ...]
+
+    def __post_init__(self):
+        names = [v.name for v in self.variables]
+        if len(set(names)) != len(names):
+            raise ValueError("duplicate variable names")
+        object.__setattr__(self, "_index", {n: i for i, n in enumerate(names)})
+
+    def __iter__(self):
+        return iter(self.variables)
+
+    def __len__(self):
+        return len(self.variables)
+
+    def __getitem__(self, key: int | str) -> Variable:
+        return self.variables[self.vr(key) if isinstance(key, str) else key]
+
+    def vr(self, name: str) -> int:
+        """Value reference of the variable called *name*."""
+        return self._index[name]
+
+    def names(self, causality: str) -> list[str]:
+        """Names of the variables with the given causality, in table order."""
+        return [v.name for v in self.variables if v.causality == causality]
+
+    def starts(self) -> list[float]:
+        """Start values by value reference (``nan`` where none is declared)."""
+        return [float("nan") if v.start is None else float(v.start) for v in self.variables]
+
+
+def _param(name, unit, start, description, positive=False):
+    return Variable(name, "parameter", "fixed", unit, description, start, "exact", positive)
+
+
+def _input(name, unit, description):
+    return Variable(name, "input", "continuous", unit, description, 0.0)
+
+
+def _state(name, unit, description):
+    return Variable(name, "output", "continuous", unit, description, 0.0, "exact")
+
+
+#: Default parameters of MODEL.md: an X-Cell 60 class vehicle, O at the fuselage's centre of mass.
+HELICOPTER = Table((
+    _param("m_F", "kg", 7.6, "Fuselage mass", positive=True),
+    _param("m_MR", "kg", 0.6, "Main rotor mass", positive=True),
+    _param("I_F11", "kg.m2", 0.18, "Fuselage central moment of inertia about f1", positive=True),
+    _param("I_F22", "kg.m2", 0.34, "Fuselage central moment of inertia about f2", positive=True),
+    _param("I_F33", "kg.m2", 0.28, "Fuselage central moment of inertia about f3", positive=True),
+    _param("I_MR11", "kg.m2", 0.05,
+           "Main rotor (thin disk) central moment of inertia about mr1 = mr2; 2*I_MR11 about mr3",
+           positive=True),
+    _param("d_O_FO3", "m", 0.0, "Position of the fuselage centre of mass F_O along f3 from O"),
+    _param("d_O_MRO3", "m", 0.235, "Position of the main rotor centre MR_O along f3 from O"),
+    _param("d_O_TRO1", "m", -0.91, "Position of the tail rotor hub TR_O along f1 from O (negative: behind O)"),
+    _param("omega_MR", "rad/s", 167.0, "Constant spin rate of the main rotor relative to F, about f3"),
+    _param("g", "m/s2", 9.81, "Acceleration of gravity, along -n3"),
+    _input("f_MR3", "N", "Main rotor thrust along f3, applied at MR_O"),
+    _input("t_MR1", "N.m", "Torque on the main rotor along f1"),
+    _input("t_MR2", "N.m", "Torque on the main rotor along f2"),
+    _input("t_MR3", "N.m", "Torque on the main rotor along f3"),
+    _input("f_TR2", "N", "Tail rotor force along f2, applied at TR_O"),
+    _input("t_TR2", "N.m", "Tail rotor torque on the fuselage along f2"),
+    _state("q1", "m", "Position of the centre of mass H_O along n1"),
+    _state("q2", "m", "Position of the centre of mass H_O along n2"),
+    _state("q3", "m", "Position of the centre of mass H_O along n3 (up)"),
+    _state("q4", "rad", "Roll: first body-123 Euler angle of F in N (about f1)"),
+    _state("q5", "rad", "Pitch: second body-123 Euler angle of F in N (about f2); singular at +-pi/2"),
+    _state("q6", "rad", "Yaw: third body-123 Euler angle of F in N (about f3)"),
+    _state("q7", "rad", "Rotor angle relative to F, about f3 (advances at omega_MR)"),
+    _state("u1", "m/s", "Velocity of H_O in N along n1, eq. (11)"),
+    _state("u2", "m/s", "Velocity of H_O in N along n2, eq. (11)"),
+    _state("u3", "m/s", "Velocity of H_O in N along n3, eq. (11)"),
+    _state("u4", "rad/s", "Angular velocity of F in N along f1, eq. (12)"),
+    _state("u5", "rad/s", "Angular velocity of F in N along f2, eq. (12)"),
+    _state("u6", "rad/s", "Angular velocity of F in N along f3, eq. (12)"),
+    Variable("u7", "output", "continuous", "rad/s",
+             "Rotor spin relative to F, eq. (13); equals omega_MR by the motion constraint (15)",
+             None, "calculated", depends_on=("omega_MR",)),
+))
+
+#: Names of the twelve integrated states, in the order of the state vector x.
+STATES = ("q1", "q2", "q3", "q4", "q5", "q6", "u1", "u2", "u3", "u4", "u5", "u6")
+#: Names of the six inputs, in the order of the input vector f.
+INPUTS = tuple(HELICOPTER.names("input"))
+#: Names of the eleven parameters.
+PARAMETERS = tuple(HELICOPTER.names("parameter"))
+#: Default parameter values, from the table.
+DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
