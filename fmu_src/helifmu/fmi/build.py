@@ -47,6 +47,10 @@ _slave = importlib.import_module(_NAME + ".fmi.slave")
 
 class {model}(_slave.{slave}):
     """{doc}"""
+
+    # pythonfmu 0.7.0 instantiates a second instance only if the class defines __init__.
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
 '''
 
 

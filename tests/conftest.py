@@ -1,0 +1,107 @@
+"""Fixtures: the FMUs built once per test session into a temporary folder, and a small
+driver around fmpy's FMU2Slave that records the FMU's log messages."""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE)
+from fmpy import calloc, free
+
+from helifmu.fmi.build import build_all
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory) -> dict[str, Path]:
+    """Every FMU of the project, built from this checkout."""
+    out = tmp_path_factory.mktemp("models")
+    return {p.stem: p for p in build_all(out)}
+
+
+@pytest.fixture(scope="session")
+def helicopter_fmu(built) -> Path:
+    return built["Helicopter"]
+
+
+@pytest.fixture(scope="session")
+def helicopter_dir(helicopter_fmu, tmp_path_factory) -> str:
+    return extract(helicopter_fmu, unzipdir=str(tmp_path_factory.mktemp("heli_unzip")))
+
+
+class Instance:
+    """An FMU2Slave instance addressed by variable names, with its log recorded.
+
+    ``log`` holds ``(status, category, message)`` tuples.
+    """
+
+    def __init__(self, fmu: Path, unzip_dir: str | None = None, name: str = "instance"):
+        self.md = read_model_description(str(fmu))
+        self.dir = unzip_dir or extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="heli_"))
+        self._own_dir = unzip_dir is None
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.log: list[tuple[int, str, str]] = []
+
+        def logger(env, instance, status, category, message):
+            self.log.append((status, (category or b"").decode(), (message or b"").decode()))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.t = 0.0
+
+    def set(self, **values: float) -> None:
+        self.slave.setReal([self.vr[n] for n in values], list(values.values()))
+
+    def get(self, *names: str) -> list[float]:
+        return self.slave.getReal([self.vr[n] for n in names])
+
+    def init(self, tolerance: float | None = None, start_time: float = 0.0, **values: float):
+        self.slave.setupExperiment(tolerance=tolerance, startTime=start_time)
+        self.t = start_time
+        self.set(**values)
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        return self
+
+    def step(self, h: float) -> None:
+        self.slave.doStep(self.t, h)
+        self.t += h
+
+    def messages(self) -> str:
+        return "\n".join(m for _, _, m in self.log)
+
+    def close(self):
+        try:
+            self.slave.terminate()
+        except FMICallException:
+            pass
+        self.slave.freeInstance()
+        if self._own_dir:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@pytest.fixture
+def instance(helicopter_fmu, helicopter_dir):
+    """Factory of Helicopter instances; all are freed after the test."""
+    made = []
+
+    def make(name="instance"):
+        inst = Instance(helicopter_fmu, helicopter_dir, name)
+        made.append(inst)
+        return inst
+
+    yield make
+    for inst in made:
+        inst.close()
