@@ -58,7 +58,10 @@ class Instance:
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as e:
+            raise RuntimeError(f"fmi2Instantiate failed; the FMU logged {self.log}") from e
         self.t = 0.0
 
     def set(self, **values: float) -> None:

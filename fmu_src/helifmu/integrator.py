@@ -60,15 +60,15 @@ class DormandPrince:
     def _norm(self, v, y0, y1=None):
         rtol, atol = self.rtol, self.atol
         if y1 is None:
-            s = sum((vi / (atol + rtol * abs(a))) ** 2 for vi, a in zip(v, y0))
+            w = [vi / (atol + rtol * abs(a)) for vi, a in zip(v, y0)]
         else:
-            s = sum((vi / (atol + rtol * max(abs(a), abs(b)))) ** 2 for vi, a, b in zip(v, y0, y1))
-        return math.sqrt(s / len(v))
+            w = [vi / (atol + rtol * max(abs(a), abs(b))) for vi, a, b in zip(v, y0, y1)]
+        return math.sqrt(sum(x * x for x in w) / len(w))  # inf, not OverflowError
 
     def _initial_step(self, f, y0, k1, span):
         """Starting step size (Hairer, Nørsett & Wanner, II.4)."""
         d0, d1 = self._norm(y0, y0), self._norm(k1, y0)
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 or not math.isfinite(d1) else 0.01 * d0 / d1
         h0 = min(h0, span)
         try:
             k2 = f([y + h0 * k for y, k in zip(y0, k1)])

@@ -67,7 +67,8 @@ class Coefficients:
                                      f"({HELICOPTER[name].description.lower()})")
         m_F, m_MR, I_MR11 = p["m_F"], p["m_MR"], p["I_MR11"]
         m = m_F + m_MR
-        md2 = m_F * m_MR * (p["d_O_FO3"] - p["d_O_MRO3"]) ** 2 / m          # (30)
+        delta = p["d_O_FO3"] - p["d_O_MRO3"]
+        md2 = m_F * m_MR * (delta * delta) / m                              # (30)
         c = cls(
             m=m,
             g=p["g"],

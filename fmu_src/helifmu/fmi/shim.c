@@ -1,12 +1,12 @@
 /*
  * Status shim for pythonfmu 0.7.0 FMUs.
  *
- * pythonfmu's binary reports every Python exception as fmi2Fatal, which tells the host that
- * all instances are corrupted. The project's slaves raise FmuError for bad input (after
- * logging a message that names the variable and the rule), and FMI 2.0 asks for fmi2Error
- * there. This library is the FMU's binary: it loads pythonfmu's library from the same folder
- * (pythonfmu-export.so / .dll), forwards every FMI call, and turns a Fatal whose log message
- * comes from an FmuError into fmi2Error. Everything else passes through unchanged.
+ * pythonfmu's binary returns fmi2OK unless Python raises, and a Python exception gives
+ * fmi2Fatal and leaves the instance broken. The project's slaves never raise: on bad input
+ * they log a message (naming the variable and the rule) with status fmi2Error and return.
+ * This library is the FMU's binary: it loads pythonfmu's library from the same folder
+ * (pythonfmu-export.so / .dll), forwards every FMI call, and returns fmi2Error from a call
+ * during which the slave logged an error. Everything else passes through unchanged.
  */
 #ifdef _WIN32
 #include <windows.h>
@@ -25,13 +25,12 @@
 #define INNER_LIBRARY "pythonfmu-export.so"
 #endif
 
-#define MODEL_ERROR_MARK "FmuError("
 
 typedef struct {
     fmi2Component inner;
     fmi2CallbackFunctions outer;   /* the host's callbacks */
     fmi2CallbackFunctions wrapped; /* given to pythonfmu: our logger, our environment */
-    int model_error;               /* an FmuError was reported during the current call */
+    int model_error;               /* the slave logged an error during the current call */
 } Shim;
 
 #define FMI2_FUNCTIONS(X) \
@@ -119,17 +118,15 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName, f
                         fmi2String category, fmi2String message, ...)
 {
     Shim *s = (Shim *)env;
-    if (status == fmi2Fatal && message && strstr(message, MODEL_ERROR_MARK)) {
-        s->model_error = 1; /* already logged by the slave as an error, with its message */
-        return;
-    }
+    if (status == fmi2Error)
+        s->model_error = 1;
     if (s->outer.logger)
         s->outer.logger(s->outer.componentEnvironment, instanceName, status, category, message);
 }
 
 static fmi2Status map_status(Shim *s, fmi2Status status)
 {
-    if (status == fmi2Fatal && s->model_error)
+    if (s->model_error && status < fmi2Error)
         status = fmi2Error;
     s->model_error = 0;
     return status;

@@ -5,14 +5,17 @@ reference of a variable is its index in the table), checks every value the host 
 the whole state for fmi2Get/SetFMUstate, and completes modelDescription.xml from the same
 table. :class:`HelicopterSlave` adds the dynamics of :class:`helifmu.plant.HelicopterModel`.
 
-Errors: bad input is logged with the variable's name and the rule it breaks, then raised
-as :class:`FmuError`. pythonfmu 0.7.0 reports every Python exception as fmi2Fatal; the
-status shim bundled as the FMU's binary (``shim.c``) turns an ``FmuError`` into fmi2Error.
-A failed integration step (singularity, step size underflow) returns fmi2Discard and leaves
-the FMU at the start of the step.
+Errors: no exception ever reaches pythonfmu. pythonfmu 0.7.0 reports a Python exception as
+fmi2Fatal and leaves the instance broken (freeing it then crashed the host, seen here).
+Instead every FMI entry point catches the error, logs its message (naming the variable and
+the rule) with status fmi2Error and returns; the status shim that is the FMU's binary
+(``shim.c``) sees that log message and returns fmi2Error from the call. A failed
+integration step (singularity, step size underflow) returns fmi2Discard and leaves the FMU
+at the start of the step.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 from pythonfmu import Fmi2Slave, Real
@@ -31,7 +34,31 @@ DEFAULT_EXPERIMENT = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size
 
 
 class FmuError(Exception):
-    """Bad input from the host. The shim maps it to fmi2Error."""
+    """Bad input from the host: caught by :func:`fmi_call`, logged, fmi2Error."""
+
+
+def fmi_call(default=None):
+    """Decorate an FMI entry point so that no exception escapes to pythonfmu.
+
+    An :class:`FmuError` is logged as it is, anything else as an internal error, both with
+    status fmi2Error (which the shim returns); the call then returns ``default(args)``.
+    """
+    def wrap(method):
+        @functools.wraps(method)
+        def guarded(self, *args):
+            try:
+                return method(self, *args)
+            except FmuError as e:
+                self.log(str(e), Fmi2Status.error)
+            except Exception as e:  # a bug: report it, keep the host alive
+                self.log(f"internal error in {method.__name__}: {e!r}", Fmi2Status.error)
+            return default(*args) if default else None
+        return guarded
+    return wrap
+
+
+def _zeros(vrs, *_):
+    return [0] * len(vrs)
 
 
 class TableSlave(Fmi2Slave):
@@ -79,9 +106,9 @@ class TableSlave(Fmi2Slave):
         pass
 
     # -- errors ----------------------------------------------------------------------------
-    def fail(self, message: str):
-        """Log *message* as an error and raise :class:`FmuError` (fmi2Error)."""
-        self.log(message, Fmi2Status.error)
+    @staticmethod
+    def fail(message: str):
+        """Abort the current FMI call with fmi2Error and log *message*."""
         raise FmuError(message)
 
     # -- FMI calls -------------------------------------------------------------------------
@@ -89,6 +116,7 @@ class TableSlave(Fmi2Slave):
         root = super().to_xml(model_options or {})
         return complete_model_description(root, self.table)
 
+    @fmi_call()
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         if not math.isfinite(start_time):
             self.fail(f"startTime = {start_time!r}: must be a finite number")
@@ -98,10 +126,12 @@ class TableSlave(Fmi2Slave):
             self.tolerance = tolerance
         self.start_time = start_time
 
+    @fmi_call()
     def exit_initialization_mode(self):
         self._initialize()
         self.initialized = True
 
+    @fmi_call(lambda *a: False)
     def do_step(self, current_time, step_size):
         if not self.initialized:
             self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
@@ -111,6 +141,7 @@ class TableSlave(Fmi2Slave):
             self.fail(f"currentCommunicationPoint = {current_time!r}: must be finite")
         return self._step(current_time, step_size)
 
+    @fmi_call(_zeros)
     def get_real(self, vrs):
         values = self.values
         try:
@@ -119,6 +150,7 @@ class TableSlave(Fmi2Slave):
             self.fail(f"fmi2GetReal: value references {list(vrs)} include one that is not a "
                       f"Real variable of {self.modelName} (0..{len(values) - 1})")
 
+    @fmi_call()
     def set_real(self, vrs, values):
         table, n = self.table, len(self.table)
         for vr, value in zip(vrs, values):
@@ -141,29 +173,37 @@ class TableSlave(Fmi2Slave):
     def _no_such(self, kind, vrs):
         self.fail(f"{self.modelName} has no {kind} variables (value references {list(vrs)})")
 
+    @fmi_call(_zeros)
     def get_integer(self, vrs):
         self._no_such("Integer", vrs)
 
+    @fmi_call(_zeros)
     def get_boolean(self, vrs):
         self._no_such("Boolean", vrs)
 
+    @fmi_call(lambda vrs: [''] * len(vrs))
     def get_string(self, vrs):
         self._no_such("String", vrs)
 
+    @fmi_call()
     def set_integer(self, vrs, values):
         self._no_such("Integer", vrs)
 
+    @fmi_call()
     def set_boolean(self, vrs, values):
         self._no_such("Boolean", vrs)
 
+    @fmi_call()
     def set_string(self, vrs, values):
         self._no_such("String", vrs)
 
+    @fmi_call(lambda: {})
     def _get_fmu_state(self):
         return {"values": list(self.values), "initialized": self.initialized,
                 "start_time": self.start_time, "tolerance": self.tolerance,
                 "model": self._snapshot() if self.initialized else None}
 
+    @fmi_call()
     def _set_fmu_state(self, state):
         self.values = list(state["values"])
         self.start_time, self.tolerance = state["start_time"], state["tolerance"]
