@@ -6,7 +6,8 @@
  * they log a message (naming the variable and the rule) with status fmi2Error and return.
  * This library is the FMU's binary: it loads pythonfmu's library from the same folder
  * (pythonfmu-export.so / .dll), forwards every FMI call, and returns fmi2Error from a call
- * during which the slave logged an error. Everything else passes through unchanged.
+ * during which the slave logged an error. pythonfmu always logs to the shim; the shim passes
+ * warnings and errors to the host always, other messages when logging is on.
  */
 #ifdef _WIN32
 #include <windows.h>
@@ -31,10 +32,11 @@ typedef struct {
     fmi2CallbackFunctions outer;   /* the host's callbacks */
     fmi2CallbackFunctions wrapped; /* given to pythonfmu: our logger, our environment */
     int model_error;               /* the slave logged an error during the current call */
+    fmi2Boolean logging_on;        /* the host's fmi2Instantiate / fmi2SetDebugLogging */
 } Shim;
 
 #define FMI2_FUNCTIONS(X) \
-    X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetDebugLogging) X(fmi2SetupExperiment) \
+    X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetupExperiment) \
     X(fmi2EnterInitializationMode) X(fmi2ExitInitializationMode) X(fmi2Terminate) X(fmi2Reset) \
     X(fmi2GetReal) X(fmi2GetInteger) X(fmi2GetBoolean) X(fmi2GetString) \
     X(fmi2SetReal) X(fmi2SetInteger) X(fmi2SetBoolean) X(fmi2SetString) \
@@ -120,6 +122,8 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName, f
     Shim *s = (Shim *)env;
     if (status == fmi2Error)
         s->model_error = 1;
+    if (status == fmi2OK && !s->logging_on)
+        return;
     if (s->outer.logger)
         s->outer.logger(s->outer.componentEnvironment, instanceName, status, category, message);
 }
@@ -158,8 +162,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->wrapped = *functions;
     s->wrapped.logger = shim_logger;
     s->wrapped.componentEnvironment = s;
+    s->logging_on = loggingOn;
     s->inner = p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation,
-                                 &s->wrapped, visible, loggingOn);
+                                 &s->wrapped, visible, fmi2True);
     if (!s->inner) {
         free(s);
         return NULL;
@@ -186,8 +191,16 @@ void fmi2FreeInstance(fmi2Component c)
         return map_status(s, p_##name args);        \
     }
 
-FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]),
-        (s->inner, on, n, cat))
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
+{
+    Shim *s = (Shim *)c;
+    (void)n;
+    (void)cat;
+    if (!s)
+        return fmi2Error;
+    s->logging_on = on;
+    return fmi2OK;
+}
 FORWARD(fmi2SetupExperiment,
         (fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0, fmi2Boolean sd, fmi2Real t1),
         (s->inner, td, tol, t0, sd, t1))

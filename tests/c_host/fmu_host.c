@@ -1,0 +1,77 @@
+/*
+ * A minimal FMI 2.0 co-simulation host without Python: dlopen the FMU's binary, free fall
+ * from q3 = 10 m for 1 s in 0.01 s steps, print "t q3 u3" at the end. Exit code 0 on success.
+ * Usage: fmu_host UNZIPPED_FMU_DIR MODEL_IDENTIFIER GUID
+ */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    (void)env;
+    fprintf(stderr, "[%d] %s %s: %s\n", status, name, category ? category : "", message);
+}
+
+#define LOAD(name)                                                        \
+    name##TYPE *name = (name##TYPE *)dlsym(lib, #name);                   \
+    if (!name) {                                                          \
+        fprintf(stderr, "missing %s\n", #name);                           \
+        return 2;                                                         \
+    }
+
+int main(int argc, char **argv)
+{
+    char path[4096], uri[4096];
+    if (argc != 4) {
+        fprintf(stderr, "usage: %s DIR MODEL_IDENTIFIER GUID\n", argv[0]);
+        return 2;
+    }
+    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
+    snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 2;
+    }
+    LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2SetReal) LOAD(fmi2GetReal)
+    LOAD(fmi2Terminate) LOAD(fmi2FreeInstance)
+
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2False);
+    if (!c) {
+        fprintf(stderr, "fmi2Instantiate failed\n");
+        return 3;
+    }
+    /* value references from the FMU's modelDescription: looked up by the test and passed
+       in the environment so that this program needs no XML parser */
+    fmi2ValueReference vr_q3 = (fmi2ValueReference)atoi(getenv("VR_Q3"));
+    fmi2ValueReference vr_u3 = (fmi2ValueReference)atoi(getenv("VR_U3"));
+    fmi2Real q3 = 10.0, out[2];
+    fmi2ValueReference vrs[2] = {vr_q3, vr_u3};
+    if (fmi2SetupExperiment(c, fmi2True, 1e-8, 0.0, fmi2False, 0.0) != fmi2OK ||
+        fmi2SetReal(c, &vr_q3, 1, &q3) != fmi2OK || fmi2EnterInitializationMode(c) != fmi2OK ||
+        fmi2ExitInitializationMode(c) != fmi2OK)
+        return 4;
+    double t = 0.0;
+    for (int k = 0; k < 100; k++) {
+        if (fmi2DoStep(c, t, 0.01, fmi2True) != fmi2OK)
+            return 5;
+        t = (k + 1) * 0.01;
+    }
+    if (fmi2GetReal(c, vrs, 2, out) != fmi2OK)
+        return 6;
+    printf("%.17g %.17g %.17g\n", t, out[0], out[1]);
+    /* a bad step size must come back as fmi2Error, not crash */
+    fmi2Status bad = fmi2DoStep(c, t, -1.0, fmi2True);
+    printf("bad step status %d\n", (int)bad);
+    fmi2Terminate(c);
+    fmi2FreeInstance(c);
+    return 0;
+}

@@ -1,0 +1,135 @@
+"""The built FMU as users meet it: fmpy validate and simulate from the shell, a C host
+without Python, code isolation between FMUs and versions."""
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+from fmpy import extract, read_model_description
+
+from helifmu.fmi.build import FMI_HEADERS, build_all
+
+HERE = Path(__file__).resolve().parent
+FMPY = [str(Path(sys.executable).with_name("fmpy"))]  # the console script, as from the shell
+
+
+def test_fmpy_validate_finds_no_problems(helicopter_fmu):
+    out = subprocess.run([*FMPY, "validate", str(helicopter_fmu)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "No problems found" in out.stdout
+
+
+def test_model_description_contract(helicopter_fmu):
+    md = read_model_description(str(helicopter_fmu))
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "Helicopter"
+    assert not cs.needsExecutionTool and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert cs.canHandleVariableCommunicationStepSize
+    assert md.defaultExperiment.startTime == "0.0" and float(md.defaultExperiment.stopTime) == 10.0
+    assert float(md.defaultExperiment.stepSize) == 0.01 and md.defaultExperiment.tolerance
+    units = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        assert v.description and v.unit in units, v.name
+    assert all(u.dependencies == [] for u in md.outputs)
+    assert [u.variable.name for u in md.initialUnknowns] == ["u7"]
+    assert [d.name for d in md.initialUnknowns[0].dependencies] == ["omega_MR"]
+
+
+def test_fmu_contains_documentation(helicopter_fmu):
+    import zipfile
+    with zipfile.ZipFile(helicopter_fmu) as z:
+        import html
+        doc = html.unescape(z.read("documentation/index.html").decode())
+    assert "K4p4 u4' = t_MR1 + d_H f_TR2 + (K456 u6 + K45) u5" in doc
+    assert "<code>f_MR3</code>" in doc
+
+
+def test_fmpy_simulate_from_the_shell(helicopter_fmu, tmp_path):
+    cmd = [*FMPY, "simulate", str(helicopter_fmu), "--start-values", "q3", "10", "--stop-time", "5"]
+    assert subprocess.run(cmd, capture_output=True, cwd=tmp_path).returncode == 0
+    out = tmp_path / "out.csv"
+    r = subprocess.run([*cmd, "--output-file", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert float(rows[-1]["time"]) == pytest.approx(5.0)
+    assert float(rows[-1]["q3"]) == pytest.approx(10 - 9.81 * 25 / 2, abs=1e-9)
+
+
+def _libpython() -> str:
+    return os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
+
+
+def test_c_host_without_python(helicopter_fmu, tmp_path):
+    """A C program that does not link Python runs the FMU with libpython preloaded and
+    PYTHONHOME set, from a bare environment (the README's commands)."""
+    host = tmp_path / "fmu_host"
+    subprocess.run(["cc", "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HERE / "c_host" / "fmu_host.c"),
+                    "-o", str(host), "-ldl"], check=True)
+    nm = subprocess.run(["nm", "-D", "--undefined-only", str(host)], capture_output=True, text=True)
+    assert "Py" not in nm.stdout
+    unzip = extract(str(helicopter_fmu), unzipdir=str(tmp_path / "fmu"))
+    md = read_model_description(str(helicopter_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix,
+           "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"])}
+    r = subprocess.run([str(host), unzip, "Helicopter", md.guid], env=env, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
+    assert t == pytest.approx(1.0) and q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9)
+    assert u3 == pytest.approx(-9.81, abs=1e-9)
+    assert "bad step status 3" in r.stdout  # fmi2Error through the shim
+    assert "communicationStepSize" in r.stderr
+    # Without the preload the pythonfmu library cannot resolve Python's symbols.
+    env.pop("LD_PRELOAD")
+    r = subprocess.run([str(host), unzip, "Helicopter", md.guid], env=env, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode != 0 and "Py" in r.stderr
+
+
+SCRIPT = """
+import sys, helifmu
+assert helifmu.__file__.startswith({fake!r}), helifmu.__file__
+from fmpy import simulate_fmu
+for fmu, g in {cases!r}:
+    res = simulate_fmu(fmu, stop_time=1.0, start_values={{"q3": 10.0}})
+    q3 = res["q3"][-1]
+    assert abs(q3 - (10 - g / 2)) < 1e-9, (fmu, q3)
+print("ok", helifmu.__version__)
+"""
+
+
+def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
+    """A process that imported a different (broken) helifmu still runs the bundled one,
+    and two FMUs built from different code load in one process and each run their own."""
+    from helifmu.fmi import build as build_module
+
+    fake = tmp_path / "fake"
+    shutil.copytree(build_module.PACKAGE, fake / "helifmu")
+    (fake / "helifmu" / "__init__.py").write_text('__version__ = "fake"\n')
+    (fake / "helifmu" / "model.py").write_text("raise ImportError('the fake helifmu must not run')\n")
+
+    # A second FMU from changed code: its default g is that of the Moon.
+    moon = tmp_path / "moon"
+    shutil.copytree(build_module.PACKAGE, moon / "helifmu")
+    variables = moon / "helifmu" / "variables.py"
+    variables.write_text(variables.read_text().replace('"g", "m/s2", 9.81', '"g", "m/s2", 1.62'))
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys; from helifmu.fmi import build as b; "
+         "from pathlib import Path; b.PACKAGE = Path(sys.argv[1]); "
+         "print(b.build_all(Path(sys.argv[2]))[0])", str(moon / "helifmu"), str(tmp_path / "moon_fmu")],
+        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(moon)})
+    assert out.returncode == 0, out.stderr
+    moon_fmu = out.stdout.strip().splitlines()[-1]
+
+    cases = [(str(helicopter_fmu), 9.81), (moon_fmu, 1.62), (str(helicopter_fmu), 9.81)]
+    r = subprocess.run([sys.executable, "-c", SCRIPT.format(fake=str(fake), cases=cases)],
+                       capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(fake)})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("ok fake")
