@@ -23,6 +23,45 @@ E1, E3, E4, E5, E6, E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 2
 
 SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 5.0
 
+_STAGES = (  # (stage letter, [(coefficient name, letter of the k it multiplies), ...])
+    ("b", [("A21", "a")]),
+    ("c", [("A31", "a"), ("A32", "b")]),
+    ("d", [("A41", "a"), ("A42", "b"), ("A43", "c")]),
+    ("e", [("A51", "a"), ("A52", "b"), ("A53", "c"), ("A54", "d")]),
+    ("g", [("A61", "a"), ("A62", "b"), ("A63", "c"), ("A64", "d"), ("A65", "e")]),
+)
+_SOLUTION = [("B1", "a"), ("B3", "c"), ("B4", "d"), ("B5", "e"), ("B6", "g")]
+_ERROR = [("E1", "a"), ("E3", "c"), ("E4", "d"), ("E5", "e"), ("E6", "g"), ("E7", "l")]
+
+
+def make_stepper(n: int):
+    """Generate ``step(f, y, a, h, rtol, atol) -> (y_new, l, err)``: one DOPRI5 step for n
+    states, unrolled into straight-line float arithmetic (no per-element loops), where a and
+    l are the first and last (FSAL) stage derivatives and err the RMS scaled error."""
+    idx = range(n)
+    ys = ", ".join(f"y{i}" for i in idx)
+    src = ["def step(f, y, a, h, rtol, atol):", f"    {ys}, = y", "    " + ", ".join(f"a{i}" for i in idx) + ", = a"]
+
+    def combo(terms, i):  # coefficients as float literals: constants, not global look-ups
+        return " + ".join(f"{globals()[c]!r} * {k}{i}" for c, k in terms)
+
+    for letter, terms in _STAGES:
+        args = ", ".join(f"y{i} + h * ({combo(terms, i)})" for i in idx)
+        src.append(f"    {', '.join(f'{letter}{i}' for i in idx)}, = f([{args}])")
+    src.append("    z = [" + ", ".join(f"y{i} + h * ({combo(_SOLUTION, i)})" for i in idx) + "]")
+    src.append("    l = f(z)")
+    src.append(f"    {', '.join(f'z{i}' for i in idx)}, = z")
+    src.append(f"    {', '.join(f'l{i}' for i in idx)}, = l")
+    for i in idx:  # scale atol + rtol * max(|y|, |z|), without function calls
+        src.append(f"    p = y{i} if y{i} >= 0.0 else -y{i}")
+        src.append(f"    q = z{i} if z{i} >= 0.0 else -z{i}")
+        src.append(f"    w{i} = h * ({combo(_ERROR, i)}) / (atol + rtol * (p if p > q else q))")
+    src.append("    err = sqrt((" + " + ".join(f"w{i} * w{i}" for i in idx) + f") / {n})")
+    src.append("    return z, l, err")
+    namespace = {"sqrt": math.sqrt}
+    exec("\n".join(src), namespace)  # generated from the tableau above, no outside input
+    return namespace["step"]
+
 
 class IntegrationError(RuntimeError):
     """The integrator could not reach the end of the interval."""
@@ -54,8 +93,17 @@ class DormandPrince:
         self.atol = rtol if atol is None else atol
         self.max_steps = max_steps
         self.h: float | None = None
+        self.k_last: list | None = None
         self.n_accepted = 0
         self.n_rejected = 0
+
+    _steppers: dict = {}
+
+    @classmethod
+    def _stepper(cls, n):
+        if n not in cls._steppers:
+            cls._steppers[n] = make_stepper(n)
+        return cls._steppers[n]
 
     def _norm(self, v, y0, y1=None):
         rtol, atol = self.rtol, self.atol
@@ -81,7 +129,7 @@ class DormandPrince:
         h1 = max(1e-6, h0 * 1e-3) if dm <= 1e-15 else (0.01 / dm) ** 0.2
         return min(100.0 * h0, h1, span)
 
-    def integrate(self, f, y0: list, t0: float, t1: float, guard=None) -> list:
+    def integrate(self, f, y0: list, t0: float, t1: float, guard=None, k1=None) -> list:
         """Integrate ``y' = f(y)`` from ``t0`` to ``t1`` and return ``y(t1)``.
 
         Parameters
@@ -94,6 +142,9 @@ class DormandPrince:
             Interval ends, ``t1 > t0``.
         guard : callable, optional
             ``guard(y_old, y_new)`` called after every accepted step; it may raise to stop.
+        k1 : list of float, optional
+            ``f(y0)`` if the caller has it (first same as last: :attr:`k_last` of the
+            previous call when neither y nor f changed).
 
         Raises
         ------
@@ -102,31 +153,21 @@ class DormandPrince:
         """
         span = t1 - t0
         t, y = t0, list(y0)
-        try:
-            k1 = f(y)
-        except (ArithmeticError, ValueError) as e:
-            raise IntegrationError(f"right-hand side failed at t = {t0!r}: {e}") from None
+        if k1 is None:
+            try:
+                k1 = f(y)
+            except (ArithmeticError, ValueError) as e:
+                raise IntegrationError(f"right-hand side failed at t = {t0!r}: {e}") from None
         h = self.h if self.h is not None else self._initial_step(f, y, k1, span)
         fac_max = FAC_MAX
         h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
+        step, rtol, atol = self._stepper(len(y)), self.rtol, self.atol
         for _ in range(self.max_steps):
             remaining = t1 - t
             last = h >= remaining * (1.0 - 1e-12)
             h_step = remaining if last else h
             try:
-                k2 = f([a + h_step * (A21 * b) for a, b in zip(y, k1)])
-                k3 = f([a + h_step * (A31 * b + A32 * c) for a, b, c in zip(y, k1, k2)])
-                k4 = f([a + h_step * (A41 * b + A42 * c + A43 * d)
-                        for a, b, c, d in zip(y, k1, k2, k3)])
-                k5 = f([a + h_step * (A51 * b + A52 * c + A53 * d + A54 * e)
-                        for a, b, c, d, e in zip(y, k1, k2, k3, k4)])
-                k6 = f([a + h_step * (A61 * b + A62 * c + A63 * d + A64 * e + A65 * g)
-                        for a, b, c, d, e, g in zip(y, k1, k2, k3, k4, k5)])
-                y_new = [a + h_step * (B1 * b + B3 * d + B4 * e + B5 * g + B6 * k)
-                         for a, b, d, e, g, k in zip(y, k1, k3, k4, k5, k6)]
-                k7 = f(y_new)
-                err = self._norm([h_step * (E1 * b + E3 * d + E4 * e + E5 * g + E6 * k + E7 * l)
-                                  for b, d, e, g, k, l in zip(k1, k3, k4, k5, k6, k7)], y, y_new)
+                y_new, k7, err = step(f, y, k1, h_step, rtol, atol)
             except (ArithmeticError, ValueError):
                 err = math.inf
             if err <= 1.0:  # accept (a NaN error compares False and is rejected)
@@ -138,6 +179,7 @@ class DormandPrince:
                 y, k1, fac_max = y_new, k7, FAC_MAX
                 if last:
                     self.h = max(h_new, h) if h_step < h else h_new
+                    self.k_last = k1
                     return y
                 t += h_step
                 h = h_new

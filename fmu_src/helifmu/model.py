@@ -91,10 +91,11 @@ class Coefficients:
         return c
 
 
-def make_rhs(c: Coefficients):
-    """Return ``rhs(x, f) -> dx/dt`` for the twelve states, with *c* folded in.
+def make_rhs(c: Coefficients, inputs: list | None = None):
+    """Return ``rhs(x, f=inputs) -> dx/dt`` for the twelve states, with *c* folded in.
 
-    ``x = [q1..q6, u1..u6]`` and ``f = [f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2]``.
+    ``x = [q1..q6, u1..u6]`` and ``f = [f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2]``;
+    *inputs* is the default ``f`` (a list the caller may update in place).
     q7 is not part of x: by the constraint (15) it advances at omega_MR exactly.
     The returned function divides by cos q5; callers check the singularity.
     """
@@ -104,7 +105,7 @@ def make_rhs(c: Coefficients):
     K456, K45, K546, K54, K645 = c.K456, c.K45, c.K546, c.K54, c.K645
     d_H, d_O_TRO1 = c.d_H, c.d_O_TRO1
 
-    def rhs(x, f):
+    def rhs(x, f=inputs):
         q4, q5, q6, u1, u2, u3, u4, u5, u6 = x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11]
         f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2 = f
         s4, c4, s5, c5, s6, c6 = sin(q4), cos(q4), sin(q5), cos(q5), sin(q6), cos(q6)

@@ -57,14 +57,18 @@ class HelicopterModel:
     def __init__(self, tolerance: float = 1e-6, **params: float):
         self.params = {**DEFAULTS, **params}
         self.coefficients = Coefficients.from_parameters(**self.params)
+        self._inputs = [0.0] * 6                    # held over a step, updated in place
+        self._rhs_held = make_rhs(self.coefficients, self._inputs)
         self.rhs = make_rhs(self.coefficients)
         self.integrator = DormandPrince(tolerance)
         self.t = 0.0
         self.x = [0.0] * len(STATES)
+        self._x_last = None
         self.q7 = 0.0
 
     def set(self, **values: float) -> None:
         """Set states by name: any of q1..q7, u1..u6."""
+        self._x_last = None
         for name, value in values.items():
             if name == "q7":
                 self.q7 = float(value)
@@ -106,12 +110,16 @@ class HelicopterModel:
         """
         t0 = self.t if t is None else t
         f = list(f)
-        rhs = self.rhs
-        h_saved = self.integrator.h
+        integ = self.integrator
+        # First same as last: reuse the previous step's final derivative if nothing changed.
+        k1 = integ.k_last if (f == self._inputs and self.x is self._x_last) else None
+        self._inputs[:] = f
+        h_saved = integ.h
         try:
-            self.x = self.integrator.integrate(lambda y: rhs(y, f), self.x, t0, t0 + h, _guard)
+            self.x = self._x_last = integ.integrate(self._rhs_held, self.x, t0, t0 + h, _guard, k1)
         except IntegrationError:
-            self.integrator.h = h_saved
+            integ.h = h_saved
+            self._x_last = None
             raise
         self.q7 += self.coefficients.omega_MR * h          # (14), (15): q7' = u7 = omega_MR
         self.t = t0 + h

@@ -220,9 +220,15 @@ class HelicopterSlave(TableSlave):
                    "constant-speed main rotor, Kane's method, eqs. (14) and (34)")
 
     _P = [HELICOPTER.vr(n) for n in HELICOPTER.names("parameter")]
-    _IN = [HELICOPTER.vr(n) for n in HELICOPTER.names("input")]
     _X = [HELICOPTER.vr(n) for n in STATES]
     _Q7, _U7, _OMEGA = HELICOPTER.vr("q7"), HELICOPTER.vr("u7"), HELICOPTER.vr("omega_MR")
+    # Contiguous value references, copied as slices: inputs, q1..q6, u1..u6.
+    _IN = slice(HELICOPTER.vr("f_MR3"), HELICOPTER.vr("t_TR2") + 1)
+    _Q = slice(HELICOPTER.vr("q1"), HELICOPTER.vr("q6") + 1)
+    _U = slice(HELICOPTER.vr("u1"), HELICOPTER.vr("u6") + 1)
+    assert [HELICOPTER[i].name for i in range(len(HELICOPTER))][_IN] == list(HELICOPTER.names("input"))
+    assert [HELICOPTER[i].name for i in range(len(HELICOPTER))][_Q] + \
+        [HELICOPTER[i].name for i in range(len(HELICOPTER))][_U] == list(STATES)
 
     def __init__(self, **kwargs):
         self.model: HelicopterModel | None = None
@@ -257,15 +263,16 @@ class HelicopterSlave(TableSlave):
             self.fail(f"currentCommunicationPoint = {t!r} s does not match the FMU's time "
                       f"{model.t!r} s (use fmi2SetFMUstate to go back)")
         try:
-            model.step(h, [v[vr] for vr in self._IN], t)
+            model.step(h, v[self._IN], t)
         except SingularityError as e:
             self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
             return False
         except IntegrationError as e:
             self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
             return False
-        for vr, value in zip(self._X, model.x):
-            v[vr] = value
+        x = model.x
+        v[self._Q] = x[:6]
+        v[self._U] = x[6:]
         v[self._Q7] = model.q7
         return True
 

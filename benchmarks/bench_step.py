@@ -1,0 +1,96 @@
+"""Benchmark: time per 0.01 s communication step of the Helicopter FMU.
+
+Median over repeated runs of the wall time per ``doStep`` through fmpy's FMU2Slave at the
+DefaultExperiment tolerance, beside a plain scipy ``solve_ivp`` (RK45, same tolerance) loop
+over the same equations and steps. Prints a Markdown table (README "Benchmarks").
+
+    python benchmarks/bench_step.py [--fmu models/Helicopter.fmu] [--steps 500] [--repeat 5]
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from scipy.integrate import solve_ivp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
+from helifmu.model import Coefficients, make_rhs  # noqa: E402
+from helifmu.variables import DEFAULTS, INPUTS, STATES  # noqa: E402
+
+H = 0.01
+M = DEFAULTS["m_F"] + DEFAULTS["m_MR"]
+FORCES = dict(f_MR3=M * DEFAULTS["g"], t_MR1=0.02, t_MR2=-0.01, t_MR3=0.0, f_TR2=0.3, t_TR2=0.0)
+#: Start states: rates that a flight controller keeps (gentle) and an aggressive manoeuvre;
+#: both excite the rotor's gyroscopic nutation (about 50 rad/s with the default vehicle).
+SCENARIOS = {
+    "gentle flight, rates 0.05 rad/s": dict(q3=10.0, q4=0.02, q5=-0.01, u4=0.05, u5=-0.04, u6=0.05),
+    "manoeuvre, rates 0.3-0.4 rad/s": dict(q3=10.0, q4=0.05, q5=-0.04, u4=0.3, u5=-0.2, u6=0.4),
+}
+
+
+def time_fmu(fmu: Path, start: dict, steps: int, tol: float) -> float:
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="Helicopter", instanceName="b")
+    s.instantiate()
+    s.setupExperiment(tolerance=tol, startTime=0.0)
+    s.setReal([vr[n] for n in start], list(start.values()))
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.setReal([vr[n] for n in FORCES], list(FORCES.values()))
+    t = 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        s.doStep(t, H)
+        t += H
+    elapsed = time.perf_counter() - t0
+    s.terminate()
+    s.freeInstance()
+    return elapsed / steps
+
+
+def time_scipy(start: dict, steps: int, tol: float) -> float:
+    rhs = make_rhs(Coefficients.from_parameters())
+    f = [FORCES[n] for n in INPUTS]
+    y = np.array([start.get(n, 0.0) for n in STATES])
+    fun = lambda t, x: rhs(x, f)  # noqa: E731
+    t = 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        y = solve_ivp(fun, (t, t + H), y, method="RK45", rtol=tol, atol=tol).y[:, -1]
+        t += H
+    return (time.perf_counter() - t0) / steps
+
+
+def main(argv=None) -> int:
+    repo = Path(__file__).resolve().parents[1]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fmu", type=Path, default=repo / "models" / "Helicopter.fmu")
+    ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args(argv)
+    if not args.fmu.exists():
+        ap.error(f"{args.fmu} not found: run python build_fmu.py first")
+    tol = float(read_model_description(str(args.fmu)).defaultExperiment.tolerance)
+    print(f"Helicopter doStep, h = {H} s, tolerance {tol:g}, {args.steps} steps x {args.repeat} "
+          f"(median); {platform.machine()}, Python {platform.python_version()}\n")
+    print("| scenario | pythonfmu FMU through fmpy FMU2Slave | scipy solve_ivp RK45 loop | FMU / scipy |")
+    print("|---|---:|---:|---:|")
+    for name, start in SCENARIOS.items():
+        fmu = statistics.median(time_fmu(args.fmu, start, args.steps, tol) for _ in range(args.repeat))
+        ref = statistics.median(time_scipy(start, args.steps, tol) for _ in range(args.repeat))
+        print(f"| {name} | {fmu * 1e6:.1f} µs | {ref * 1e6:.1f} µs | {fmu / ref:.3f} |")
+    print("\ngoal: FMU / scipy at most 0.15")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
