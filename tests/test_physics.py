@@ -9,7 +9,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from helifmu.variables import DEFAULTS, STATES
-from reference import NewtonEuler, angle_difference
+from reference import NewtonEuler, angle_difference, rotation_body123
 
 G = DEFAULTS["g"]
 M = DEFAULTS["m_F"] + DEFAULTS["m_MR"]
@@ -59,7 +59,6 @@ def _angular_momentum_N(p, q, u):
     H_F = np.array([(p["I_F11"] + p["I_MR11"] + pa) * u4,
                     (p["I_F22"] + p["I_MR11"] + pa) * u5,
                     p["I_F33"] * u6 + 2 * p["I_MR11"] * (u6 + p["omega_MR"])])
-    from reference import rotation_body123
     return rotation_body123(*q) @ H_F
 
 

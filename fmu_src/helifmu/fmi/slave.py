@@ -264,10 +264,7 @@ class HelicopterSlave(TableSlave):
                       f"{model.t!r} s (use fmi2SetFMUstate to go back)")
         try:
             model.step(h, v[self._IN], t)
-        except SingularityError as e:
-            self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
-            return False
-        except IntegrationError as e:
+        except IntegrationError as e:  # SingularityError included
             self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
             return False
         x = model.x
