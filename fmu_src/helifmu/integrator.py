@@ -1,8 +1,9 @@
 """Dormand–Prince 5(4) with error control, in plain Python floats.
 
 An embedded explicit Runge–Kutta pair (Dormand & Prince 1980; Hairer, Nørsett & Wanner,
-*Solving ODEs I*, II.4–5) for an autonomous system ``y' = f(y)``: inside one communication
-step the FMU's inputs are constant, so the right-hand side does not depend on t. The
+*Solving ODEs I*, II.4–5) for an autonomous system ``y' = f(y, inputs)``: inside one
+communication step the FMU's inputs are constant, so the right-hand side does not depend on
+t. The step is generated for the system's equations (:func:`step_function`). The
 proposed step size ``h`` is state: it is carried from one call to the next and saved and
 restored with the FMU state. Work per call is bounded (``max_steps``, a step size floor),
 so it terminates on every input.
@@ -10,6 +11,9 @@ so it terminates on every input.
 from __future__ import annotations
 
 import math
+import re
+
+from .codegen import Equations, compile_function
 
 # Butcher tableau of DOPRI5.
 A21 = 1 / 5
@@ -34,33 +38,86 @@ _SOLUTION = [("B1", "a"), ("B3", "c"), ("B4", "d"), ("B5", "e"), ("B6", "g")]
 _ERROR = [("E1", "a"), ("E3", "c"), ("E4", "d"), ("E5", "e"), ("E6", "g"), ("E7", "l")]
 
 
-def make_stepper(n: int):
-    """Generate ``step(f, y, a, h, rtol, atol) -> (y_new, l, err)``: one DOPRI5 step for n
-    states, unrolled into straight-line float arithmetic (no per-element loops), where a and
-    l are the first and last (FSAL) stage derivatives and err the RMS scaled error."""
-    idx = range(n)
-    ys = ", ".join(f"y{i}" for i in idx)
-    src = ["def step(f, y, a, h, rtol, atol):", f"    {ys}, = y", "    " + ", ".join(f"a{i}" for i in idx) + ", = a"]
+def _second_order_weights():
+    """Weights for states whose derivative is another state (x' = v, x not read).
 
-    def combo(terms, i):  # coefficients as float literals: constants, not global look-ups
-        return " + ".join(f"{globals()[c]!r} * {k}{i}" for c, k in terms)
+    Their stage derivatives are v's stage values, so with sum(B) = 1 and sum(E) = 0:
+    z_x = y_x + h y_v + h^2 sum_m BETA_m k_vm and err_x = h^2 sum_m EPS_m k_vm.
+    """
+    A = {(j, m): globals()[c] for j, terms in _STAGES for c, m in terms}
+    B = {m: globals()[c] for c, m in _SOLUTION}
+    E = {m: globals()[c] for c, m in _ERROR}
+    stages = "abcdeg"
+    beta = {m: sum(B[j] * A.get((j, m), 0.0) for j in B) for m in stages}
+    eps = {m: sum(E[j] * A.get((j, m), 0.0) for j in E if j != "l") + E["l"] * B.get(m, 0.0)
+           for m in stages}
+    return ({m: w for m, w in beta.items() if w}, {m: w for m, w in eps.items() if w})
 
+
+def step_function(eq: Equations):
+    """Generate one DOPRI5 step for the equations *eq*, right-hand side fused in.
+
+    ``step(y, a, h, rtol, atol, f) -> (z, l, err)``: from y with ``a = rhs(y, f)``, the
+    solution z after h, ``l = rhs(z, f)`` (first same as last) and the RMS error scaled by
+    ``atol + rtol * max(|y|, |z|)``. Straight-line code: no loops, no calls but sin/cos,
+    coefficients as literals, stage values only for the states the equations read, and
+    states whose derivative is another state (q1' = u1 ...) advanced by the second-order
+    weights of :func:`_second_order_weights` instead of their own stages. The generator's
+    own names start with an underscore, so they never meet the equations' names.
+    """
+    n, states = len(eq.states), eq.states
+    index = {f"d_{s}": i for i, s in enumerate(states)}
+    # x' = v with v a state and x read by no equation: x needs no stages of its own.
+    copies = {index[t]: states.index(e) for t, e in eq.code
+              if t in index and e in states and t[2:] not in eq.read()}
+    code = [(t, e) for t, e in eq.code if not (t in index and index[t] in copies)]
+    read = {name for _, e in code for name in re.findall(r"\b\w+\b", e)}
+    beta, eps = _second_order_weights()
+
+    def combo(terms, i):  # h times the coefficient is a local computed once per step
+        return " + ".join(f"_h{c} * _k{k}{i}" for c, k in terms)
+
+    def weighted(weights, i, prefix):
+        return " + ".join(f"_{prefix}{m} * _k{m}{i}" for m in weights)
+
+    def stage(letter):  # the equations at the current state locals, d_<state> -> _k<letter><i>
+        def rename(text):
+            return re.sub(r"\bd_\w+\b", lambda m: f"_k{letter}{index[m.group(0)]}"
+                          if m.group(0) in index else m.group(0), text)
+        return [f"    {rename(t)} = {rename(e)}" for t, e in code]
+
+    coefficients = sorted({c for _, terms in _STAGES for c, _ in terms}
+                          | {c for c, _ in _SOLUTION} | {c for c, _ in _ERROR})
+    src = ["def step(_y, _a, h, rtol, atol, _f, sin=sin, cos=cos, sqrt=sqrt):",  # fast locals
+           f"    {', '.join(eq.inputs)}, = _f",
+           f"    {', '.join(f'_y{i}' for i in range(n))}, = _y",
+           f"    {', '.join(f'_ka{i}' for i in range(n))}, = _a",
+           *[f"    _h{c} = h * {globals()[c]!r}" for c in coefficients]]
+    if copies:
+        src += ["    _h2 = h * h",
+                *[f"    _beta{m} = _h2 * {w!r}" for m, w in beta.items()],
+                *[f"    _eps{m} = _h2 * {w!r}" for m, w in eps.items()]]
     for letter, terms in _STAGES:
-        args = ", ".join(f"y{i} + h * ({combo(terms, i)})" for i in idx)
-        src.append(f"    {', '.join(f'{letter}{i}' for i in idx)}, = f([{args}])")
-    src.append("    z = [" + ", ".join(f"y{i} + h * ({combo(_SOLUTION, i)})" for i in idx) + "]")
-    src.append("    l = f(z)")
-    src.append(f"    {', '.join(f'z{i}' for i in idx)}, = z")
-    src.append(f"    {', '.join(f'l{i}' for i in idx)}, = l")
-    for i in idx:  # scale atol + rtol * max(|y|, |z|), without function calls
-        src.append(f"    p = y{i} if y{i} >= 0.0 else -y{i}")
-        src.append(f"    q = z{i} if z{i} >= 0.0 else -z{i}")
-        src.append(f"    w{i} = h * ({combo(_ERROR, i)}) / (atol + rtol * (p if p > q else q))")
-    src.append("    err = sqrt((" + " + ".join(f"w{i} * w{i}" for i in idx) + f") / {n})")
-    src.append("    return z, l, err")
-    namespace = {"sqrt": math.sqrt}
-    exec("\n".join(src), namespace)  # generated from the tableau above, no outside input
-    return namespace["step"]
+        src += [f"    {s} = _y{i} + {combo(terms, i)}" for i, s in enumerate(states) if s in read]
+        src += stage(letter)
+    for i in range(n):
+        if i in copies:
+            v = copies[i]
+            src.append(f"    _z{i} = _y{i} + h * _y{v} + {weighted(beta, v, 'beta')}")
+        else:
+            src.append(f"    _z{i} = _y{i} + {combo(_SOLUTION, i)}")
+    src += [f"    {s} = _z{i}" for i, s in enumerate(states) if s in read]
+    src += stage("l")
+    src += [f"    _kl{i} = _z{v}" for i, v in copies.items()]
+    for i in range(n):
+        error = weighted(eps, copies[i], "eps") if i in copies else combo(_ERROR, i)
+        src += [f"    _p = _y{i} if _y{i} >= 0.0 else -_y{i}",
+                f"    _q = _z{i} if _z{i} >= 0.0 else -_z{i}",
+                f"    _w{i} = ({error}) / (atol + rtol * (_p if _p > _q else _q))"]
+    src.append("    _err = sqrt((" + " + ".join(f"_w{i} * _w{i}" for i in range(n)) + f") / {n})")
+    src.append(f"    return [{', '.join(f'_z{i}' for i in range(n))}], "
+               f"[{', '.join(f'_kl{i}' for i in range(n))}], _err")
+    return compile_function("\n".join(src), "step")
 
 
 class IntegrationError(RuntimeError):
@@ -97,14 +154,6 @@ class DormandPrince:
         self.n_accepted = 0
         self.n_rejected = 0
 
-    _steppers: dict = {}
-
-    @classmethod
-    def _stepper(cls, n):
-        if n not in cls._steppers:
-            cls._steppers[n] = make_stepper(n)
-        return cls._steppers[n]
-
     def _norm(self, v, y0, y1=None):
         rtol, atol = self.rtol, self.atol
         if y1 is None:
@@ -113,13 +162,13 @@ class DormandPrince:
             w = [vi / (atol + rtol * max(abs(a), abs(b))) for vi, a, b in zip(v, y0, y1)]
         return math.sqrt(sum(x * x for x in w) / len(w))  # inf, not OverflowError
 
-    def _initial_step(self, f, y0, k1, span):
+    def _initial_step(self, rhs, f, y0, k1, span):
         """Starting step size (Hairer, Nørsett & Wanner, II.4)."""
         d0, d1 = self._norm(y0, y0), self._norm(k1, y0)
         h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 or not math.isfinite(d1) else 0.01 * d0 / d1
         h0 = min(h0, span)
         try:
-            k2 = f([y + h0 * k for y, k in zip(y0, k1)])
+            k2 = rhs([y + h0 * k for y, k in zip(y0, k1)], f)
             d2 = self._norm([a - b for a, b in zip(k2, k1)], y0) / h0
         except (ArithmeticError, ValueError):
             return h0 * 1e-3
@@ -129,13 +178,18 @@ class DormandPrince:
         h1 = max(1e-6, h0 * 1e-3) if dm <= 1e-15 else (0.01 / dm) ** 0.2
         return min(100.0 * h0, h1, span)
 
-    def integrate(self, f, y0: list, t0: float, t1: float, guard=None, k1=None) -> list:
-        """Integrate ``y' = f(y)`` from ``t0`` to ``t1`` and return ``y(t1)``.
+    def integrate(self, rhs, step, f, y0: list, t0: float, t1: float, guard=None,
+                  k1=None) -> list:
+        """Integrate ``y' = rhs(y, f)`` from ``t0`` to ``t1`` and return ``y(t1)``.
 
         Parameters
         ----------
-        f : callable
-            ``f(y) -> list`` of derivatives.
+        rhs : callable
+            ``rhs(y, f) -> list`` of derivatives.
+        step : callable
+            The step of :func:`step_function` for the same equations.
+        f : list of float
+            Inputs, constant over the interval.
         y0 : list of float
             State at ``t0``.
         t0, t1 : float
@@ -143,7 +197,7 @@ class DormandPrince:
         guard : callable, optional
             ``guard(y_old, y_new)`` called after every accepted step; it may raise to stop.
         k1 : list of float, optional
-            ``f(y0)`` if the caller has it (first same as last: :attr:`k_last` of the
+            ``rhs(y0, f)`` if the caller has it (first same as last: :attr:`k_last` of the
             previous call when neither y nor f changed).
 
         Raises
@@ -152,30 +206,29 @@ class DormandPrince:
             If the step size underflows or ``max_steps`` steps do not reach ``t1``.
         """
         span = t1 - t0
-        t, y = t0, list(y0)
+        t, y = t0, y0  # never changed in place
         if k1 is None:
             try:
-                k1 = f(y)
+                k1 = rhs(y, f)
             except (ArithmeticError, ValueError) as e:
                 raise IntegrationError(f"right-hand side failed at t = {t0!r}: {e}") from None
-        h = self.h if self.h is not None else self._initial_step(f, y, k1, span)
+        h = self.h if self.h is not None else self._initial_step(rhs, f, y, k1, span)
         fac_max = FAC_MAX
-        h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
-        step, rtol, atol = self._stepper(len(y)), self.rtol, self.atol
+        rtol, atol = self.rtol, self.atol
         for _ in range(self.max_steps):
             remaining = t1 - t
             last = h >= remaining * (1.0 - 1e-12)
             h_step = remaining if last else h
             try:
-                y_new, k7, err = step(f, y, k1, h_step, rtol, atol)
+                y_new, k7, err = step(y, k1, h_step, rtol, atol, f)
             except (ArithmeticError, ValueError):
                 err = math.inf
             if err <= 1.0:  # accept (a NaN error compares False and is rejected)
                 self.n_accepted += 1
                 if guard is not None:
                     guard(y, y_new)
-                fac = fac_max if err == 0.0 else min(fac_max, max(FAC_MIN, SAFETY * err ** -0.2))
-                h_new = h_step * fac
+                fac = SAFETY * err ** -0.2 if err > 0.0 else fac_max
+                h_new = h_step * (fac_max if fac > fac_max else FAC_MIN if fac < FAC_MIN else fac)
                 y, k1, fac_max = y_new, k7, FAC_MAX
                 if last:
                     self.h = max(h_new, h) if h_step < h else h_new
@@ -188,6 +241,7 @@ class DormandPrince:
                 fac = FAC_MIN if not math.isfinite(err) else max(FAC_MIN, SAFETY * err ** -0.2)
                 h = h_step * fac
                 fac_max = 1.0
+                h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
                 if h < h_min:
                     raise IntegrationError(
                         f"step size {h:.3g} s fell below {h_min:.3g} s at t = {t!r} "

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import math
 
-from .integrator import DormandPrince, IntegrationError
-from .model import SINGULARITY_COS, Coefficients, make_rhs
+from .codegen import rhs_function
+from .integrator import DormandPrince, IntegrationError, step_function
+from .model import SINGULARITY_COS, Coefficients, bound_equations
 from .variables import DEFAULTS, STATES
 
 _Q5 = STATES.index("q5")
@@ -57,9 +58,10 @@ class HelicopterModel:
     def __init__(self, tolerance: float = 1e-6, **params: float):
         self.params = {**DEFAULTS, **params}
         self.coefficients = Coefficients.from_parameters(**self.params)
-        self._inputs = [0.0] * 6                    # held over a step, updated in place
-        self._rhs_held = make_rhs(self.coefficients, self._inputs)
-        self.rhs = make_rhs(self.coefficients)
+        equations = bound_equations(self.coefficients)
+        self.rhs = rhs_function(equations)
+        self._step = step_function(equations)
+        self._inputs: list | None = None
         self.integrator = DormandPrince(tolerance)
         self.t = 0.0
         self.x = [0.0] * len(STATES)
@@ -113,10 +115,11 @@ class HelicopterModel:
         integ = self.integrator
         # First same as last: reuse the previous step's final derivative if nothing changed.
         k1 = integ.k_last if (f == self._inputs and self.x is self._x_last) else None
-        self._inputs[:] = f
+        self._inputs = f
         h_saved = integ.h
         try:
-            self.x = self._x_last = integ.integrate(self._rhs_held, self.x, t0, t0 + h, _guard, k1)
+            self.x = self._x_last = integ.integrate(self.rhs, self._step, f, self.x, t0, t0 + h,
+                                                    _guard, k1)
         except IntegrationError:
             integ.h = h_saved
             self._x_last = None

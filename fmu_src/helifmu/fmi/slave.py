@@ -133,11 +133,11 @@ class TableSlave(Fmi2Slave):
 
     @fmi_call(lambda *a: False)
     def do_step(self, current_time, step_size):
-        if not self.initialized:
-            self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.fail(f"communicationStepSize = {step_size!r}: must be positive and finite")
-        if not math.isfinite(current_time):
+        if not (self.initialized and 0.0 < step_size < math.inf and abs(current_time) < math.inf):
+            if not self.initialized:
+                self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
+            if not 0.0 < step_size < math.inf:
+                self.fail(f"communicationStepSize = {step_size!r}: must be positive and finite")
             self.fail(f"currentCommunicationPoint = {current_time!r}: must be finite")
         return self._step(current_time, step_size)
 
@@ -259,7 +259,7 @@ class HelicopterSlave(TableSlave):
 
     def _step(self, t, h):
         model, v = self.model, self.values
-        if abs(t - model.t) > 1e-9 * max(1.0, abs(t)):
+        if not abs(t - model.t) <= 1e-9 * (1.0 + abs(t)):
             self.fail(f"currentCommunicationPoint = {t!r} s does not match the FMU's time "
                       f"{model.t!r} s (use fmi2SetFMUstate to go back)")
         try:
