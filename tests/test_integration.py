@@ -133,3 +133,38 @@ def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
                        capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(fake)})
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("ok fake")
+
+
+FMI2_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate
+fmi2FreeInstance fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode
+fmi2Terminate fmi2Reset fmi2GetReal fmi2GetInteger fmi2GetBoolean fmi2GetString fmi2SetReal
+fmi2SetInteger fmi2SetBoolean fmi2SetString fmi2GetFMUstate fmi2SetFMUstate fmi2FreeFMUstate
+fmi2SerializedFMUstateSize fmi2SerializeFMUstate fmi2DeSerializeFMUstate
+fmi2GetDirectionalDerivative fmi2SetRealInputDerivatives fmi2GetRealOutputDerivatives
+fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
+fmi2GetBooleanStatus fmi2GetStringStatus""".split()
+
+
+def test_binaries_are_the_shim_in_front_of_pythonfmu(helicopter_fmu, tmp_path):
+    """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the model's
+    binary exports all FMI 2.0 co-simulation functions, pythonfmu's library lies beside it."""
+    import zipfile
+    with zipfile.ZipFile(helicopter_fmu) as z:
+        names = set(z.namelist())
+        z.extractall(tmp_path)
+    assert {"binaries/linux64/Helicopter.so", "binaries/linux64/pythonfmu-export.so"} <= names
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries/linux64/Helicopter.so")],
+                        capture_output=True, text=True, check=True).stdout
+    assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm.splitlines()}
+    assert "Py" not in subprocess.run(["nm", "-D", "--undefined-only",
+                                       str(tmp_path / "binaries/linux64/Helicopter.so")],
+                                      capture_output=True, text=True).stdout
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    if objdump is None:
+        assert not os.environ.get("CI"), "CI must install MinGW-w64 (see .ci/run)"
+        pytest.skip("MinGW-w64 not installed: the win64 binary is pythonfmu's DLL alone")
+    assert "binaries/win64/pythonfmu-export.dll" in names
+    dump = subprocess.run([objdump, "-p", str(tmp_path / "binaries/win64/Helicopter.dll")],
+                          capture_output=True, text=True, check=True).stdout
+    assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
+    assert "python" not in dump.lower()

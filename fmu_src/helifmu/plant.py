@@ -62,6 +62,7 @@ class HelicopterModel:
         self.rhs = rhs_function(equations)
         self._step = step_function(equations)
         self._inputs: list | None = None
+        self._omega = self.coefficients.omega_MR
         self.integrator = DormandPrince(tolerance)
         self.t = 0.0
         self.x = [0.0] * len(STATES)
@@ -110,8 +111,10 @@ class HelicopterModel:
         IntegrationError, SingularityError
             The state, time and integrator are then left as they were.
         """
-        t0 = self.t if t is None else t
-        f = list(f)
+        self.advance(h, list(f), self.t if t is None else t)
+
+    def advance(self, h: float, f: list, t0: float) -> None:
+        """:meth:`step` for a caller that owns *f* (a new list of 6 floats) and gives t0."""
         integ = self.integrator
         # First same as last: reuse the previous step's final derivative if nothing changed.
         k1 = integ.k_last if (f == self._inputs and self.x is self._x_last) else None
@@ -124,7 +127,7 @@ class HelicopterModel:
             integ.h = h_saved
             self._x_last = None
             raise
-        self.q7 += self.coefficients.omega_MR * h          # (14), (15): q7' = u7 = omega_MR
+        self.q7 += self._omega * h                         # (14), (15): q7' = u7 = omega_MR
         self.t = t0 + h
 
     def snapshot(self) -> dict:

@@ -60,6 +60,34 @@ static void *find_symbol(void *lib, const char *name)
 #endif
 }
 
+#ifndef _WIN32
+/* pythonfmu 0.7.0 keeps its interpreter state in a static std::shared_ptr. At process exit
+ * the static destructor frees it first, then the library's destructor function resets the
+ * freed pointer: a use after free (valgrind shows it; "corrupted double-linked list" was
+ * seen once at exit). pythonfmu's library cannot be unloaded (it has unique symbols), so
+ * the shim releases the state itself at exit, before that static destructor runs (exit
+ * handlers run in reverse order of registration, and this one is registered after the
+ * library was loaded). The shim is pinned so that the handler outlives an unload of the
+ * FMU by its host. */
+typedef void finalize_fn(void);
+static finalize_fn *p_finalize;
+
+static void release_python_state(void)
+{
+    if (p_finalize)
+        p_finalize();
+}
+
+static void release_at_exit(void *lib, const char *self_path)
+{
+    p_finalize = (finalize_fn *)dlsym(lib, "finalizePythonInterpreter");
+    if (p_finalize && dlopen(self_path, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
+        atexit(release_python_state);
+    else
+        p_finalize = NULL;
+}
+#endif
+
 /* Load pythonfmu's library from the folder of this one; 0 and a message on failure. */
 static int load_inner(char *message, size_t size)
 {
@@ -112,6 +140,9 @@ static int load_inner(char *message, size_t size)
         return 0;                                                             \
     }
     FMI2_FUNCTIONS(RESOLVE)
+#ifndef _WIN32
+    release_at_exit(lib, info.dli_fname);
+#endif
     loaded = 1;
     return 1;
 }

@@ -57,6 +57,9 @@ def fmi_call(default=None):
     return wrap
 
 
+_INF = math.inf
+
+
 def _zeros(vrs, *_):
     return [0] * len(vrs)
 
@@ -133,13 +136,18 @@ class TableSlave(Fmi2Slave):
 
     @fmi_call(lambda *a: False)
     def do_step(self, current_time, step_size):
-        if not (self.initialized and 0.0 < step_size < math.inf and abs(current_time) < math.inf):
-            if not self.initialized:
-                self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
-            if not 0.0 < step_size < math.inf:
-                self.fail(f"communicationStepSize = {step_size!r}: must be positive and finite")
-            self.fail(f"currentCommunicationPoint = {current_time!r}: must be finite")
+        if not (self.initialized and 0.0 < step_size < _INF and abs(current_time) < _INF):
+            self._check_step(current_time, step_size)
         return self._step(current_time, step_size)
+
+    def _check_step(self, t, h):
+        """Raise FmuError naming what is wrong with a doStep(t, h) request."""
+        if not self.initialized:
+            self.fail("fmi2DoStep called before fmi2ExitInitializationMode")
+        if not 0.0 < h < _INF:
+            self.fail(f"communicationStepSize = {h!r}: must be positive and finite")
+        if not abs(t) < _INF:
+            self.fail(f"currentCommunicationPoint = {t!r}: must be finite")
 
     @fmi_call(_zeros)
     def get_real(self, vrs):
@@ -257,21 +265,34 @@ class HelicopterSlave(TableSlave):
         self.model = model
         self._update_calculated()
 
-    def _step(self, t, h):
+    def do_step(self, current_time, step_size):
+        """:meth:`TableSlave.do_step` written out for speed (the FMU's hot path): the same
+        checks, the same errors, no exception escapes."""
         model, v = self.model, self.values
-        if not abs(t - model.t) <= 1e-9 * (1.0 + abs(t)):
-            self.fail(f"currentCommunicationPoint = {t!r} s does not match the FMU's time "
-                      f"{model.t!r} s (use fmi2SetFMUstate to go back)")
         try:
-            model.step(h, v[self._IN], t)
+            if not (model is not None and 0.0 < step_size < _INF
+                    and abs(current_time - model.t) <= 1e-9 * (1.0 + abs(current_time))):
+                self._check_step(current_time, step_size)
+            model.advance(step_size, v[self._IN], current_time)
         except IntegrationError as e:  # SingularityError included
-            self.log(f"doStep from t = {t!r} s: {e}", Fmi2Status.discard)
+            self.log(f"doStep from t = {current_time!r} s: {e}", Fmi2Status.discard)
+            return False
+        except FmuError as e:
+            self.log(str(e), Fmi2Status.error)
+            return False
+        except Exception as e:  # a bug: report it, keep the host alive
+            self.log(f"internal error in do_step: {e!r}", Fmi2Status.error)
             return False
         x = model.x
         v[self._Q] = x[:6]
         v[self._U] = x[6:]
         v[self._Q7] = model.q7
         return True
+
+    def _check_step(self, t, h):
+        TableSlave._check_step(self, t, h)
+        self.fail(f"currentCommunicationPoint = {t!r} s does not match the FMU's time "
+                  f"{self.model.t!r} s (use fmi2SetFMUstate to go back)")
 
     def _snapshot(self):
         return self.model.snapshot()
