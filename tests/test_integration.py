@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -91,6 +92,27 @@ def test_c_host_without_python(helicopter_fmu, tmp_path):
     r = subprocess.run([str(host), unzip, "Helicopter", md.guid], env=env, capture_output=True,
                        text=True, timeout=60)
     assert r.returncode != 0 and "Py" in r.stderr
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_c_host_exits_without_memory_errors(helicopter_fmu, tmp_path):
+    """pythonfmu 0.7.0 frees its interpreter state twice at process exit; the shim's exit
+    handler prevents it. valgrind finds no invalid access in the FMU's libraries."""
+    host = tmp_path / "fmu_host"
+    subprocess.run(["cc", "-std=c99", "-g", f"-I{FMI_HEADERS}", str(HERE / "c_host" / "fmu_host.c"),
+                    "-o", str(host), "-ldl"], check=True)
+    unzip = extract(str(helicopter_fmu), unzipdir=str(tmp_path / "fmu"))
+    md = read_model_description(str(helicopter_fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix,
+           "PYTHONMALLOC": "malloc", "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"])}
+    r = subprocess.run(["valgrind", "--leak-check=no", "--num-callers=30", str(host), unzip,
+                        "Helicopter", md.guid], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    records = re.split(r"\n==\d+== \n", r.stderr)  # valgrind separates its reports so
+    bad = [rec for rec in records if "Invalid" in rec
+           and ("pythonfmu-export" in rec or "Helicopter.so" in rec)]
+    assert not bad, bad[0]
 
 
 SCRIPT = """
