@@ -23,6 +23,10 @@ UNITS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "s": {"s": 1},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "1/s3": {"s": -3},
+    "m.s": {"m": 1, "s": 1},
     "1": {},
 }
 
@@ -161,3 +165,55 @@ INPUTS = tuple(HELICOPTER.names("input"))
 PARAMETERS = tuple(HELICOPTER.names("parameter"))
 #: Default parameter values, from the table.
 DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
+
+
+def _gain(name, unit, start, description, positive=True):
+    return Variable(name, "parameter", "fixed", unit, description, start, "exact", positive)
+
+
+_MEASURED = tuple(
+    Variable(v.name, "input", "continuous", v.unit, f"Measured: {v.description[0].lower()}{v.description[1:]}", 0.0)
+    for v in HELICOPTER if v.name in STATES)
+_REFERENCES = (
+    Variable("q1_ref", "input", "continuous", "m", "Reference for q1", 0.0),
+    Variable("q2_ref", "input", "continuous", "m", "Reference for q2", 0.0),
+    Variable("q3_ref", "input", "continuous", "m", "Reference for q3 (up)", 0.0),
+    Variable("q6_ref", "input", "continuous", "rad", "Reference for the yaw q6", 0.0),
+)
+_COMMANDS = tuple(
+    Variable(v.name, "output", "continuous", v.unit, f"Command: {v.description[0].lower()}{v.description[1:]}",
+             None, "calculated", depends_on=tuple(m.name for m in _MEASURED + _REFERENCES))
+    for v in HELICOPTER if v.causality == "input")
+
+#: The flight controller (:mod:`helifmu.controller`): the vehicle parameters it assumes
+#: (named and defaulting as the Helicopter's), its gains and limits, the measured state and
+#: references as inputs, the six Helicopter inputs as outputs.
+CONTROLLER = Table((
+    *(v for v in HELICOPTER if v.causality == "parameter"),
+    _gain("Kp_xy", "1/s2", 4.32, "Horizontal position gain (3 lam^2, lam = 1.2 rad/s)"),
+    _gain("Kd_xy", "1/s", 3.6, "Horizontal velocity gain (3 lam)"),
+    _gain("Ki_xy", "1/s3", 1.728, "Horizontal integral gain (lam^3)"),
+    _gain("Kp_z", "1/s2", 12.0, "Vertical position gain (3 lam^2, lam = 2 rad/s)"),
+    _gain("Kd_z", "1/s", 6.0, "Vertical velocity gain (3 lam)"),
+    _gain("Ki_z", "1/s3", 8.0, "Vertical integral gain (lam^3)"),
+    _gain("b_pos", "1", 1 / 3, "Setpoint weight of the position loops (1/3: no overshoot)", positive=False),
+    _gain("xi_max", "m.s", 5.0, "Limit of each position error integral"),
+    _gain("Kp_att", "1/s2", 144.0, "Roll and pitch attitude gain (omega^2, omega = 12 rad/s)"),
+    _gain("Kd_att", "1/s", 24.0, "Roll and pitch rate gain (2 omega)"),
+    _gain("Kp_yaw", "1/s2", 16.0, "Yaw attitude gain (omega^2, omega = 4 rad/s)"),
+    _gain("Kd_yaw", "1/s", 8.0, "Yaw rate gain (2 omega)"),
+    _gain("tilt_max", "rad", 0.35, "Largest tilt of the rotor force from the vertical n3"),
+    _gain("f_MR3_max", "N", 160.0, "Largest main rotor thrust (thrust is limited to 0..f_MR3_max)"),
+    _gain("t_MR_max", "N.m", 30.0, "Largest |t_MR1| and |t_MR2|"),
+    _gain("f_TR2_max", "N", 30.0, "Largest |f_TR2|"),
+    _gain("k_Q_MR", "m", 0.06, "Main rotor drag torque per thrust: t_MR3 = -k_Q_MR f_MR3", positive=False),
+    _gain("k_Q_TR", "m", 0.01, "Tail rotor drag torque per force: t_TR2 = k_Q_TR f_TR2", positive=False),
+    *_MEASURED,
+    *_REFERENCES,
+    *_COMMANDS,
+))
+
+#: The reference player: piecewise-constant references read from a CSV file.
+REFERENCES = Table(tuple(
+    Variable(v.name, "output", "continuous", v.unit, f"{v.description}, held from the CSV row at or "
+             "before the time", None, "calculated") for v in _REFERENCES))
