@@ -102,8 +102,15 @@ class Table:
         return [v.name for v in self.variables if v.causality == causality]
 
     def starts(self) -> list[float]:
-        """Start values by value reference (``nan`` where none is declared)."""
-        return [float("nan") if v.start is None else float(v.start) for v in self.variables]
+        """Start values by value reference (0 for calculated variables, until computed)."""
+        return [0.0 if v.start is None else float(v.start) for v in self.variables]
+
+    def span(self, names) -> slice:
+        """The value references of *names* as a slice; they must be contiguous, in order."""
+        first = self.vr(names[0])
+        if [self.vr(n) for n in names] != list(range(first, first + len(names))):
+            raise ValueError(f"{names} are not contiguous in the table")
+        return slice(first, first + len(names))
 
 
 def _param(name, unit, start, description, positive=False):

@@ -42,7 +42,7 @@ if _NAME not in sys.modules:
     _module = importlib.util.module_from_spec(_spec)
     sys.modules[_NAME] = _module
     _spec.loader.exec_module(_module)
-_slave = importlib.import_module(_NAME + ".fmi.slave")
+_slave = importlib.import_module(_NAME + ".fmi.{module}")
 
 
 class {model}(_slave.{slave}):
@@ -59,10 +59,19 @@ class FmuSpec:
     """What the build needs to know about one pythonfmu FMU."""
 
     model: str          # modelIdentifier and class name
-    slave: str          # class in helifmu.fmi.slave
+    module: str         # module of helifmu.fmi that defines the slave
+    slave: str          # the slave class
+    data: tuple = ()    # (option name, file name in resources/) of data files it bundles
 
 
-FMUS = {"Helicopter": FmuSpec("Helicopter", "HelicopterSlave")}
+FMUS = {
+    "Helicopter": FmuSpec("Helicopter", "slave", "HelicopterSlave"),
+    "Controller": FmuSpec("Controller", "loop_slaves", "ControllerSlave"),
+    "References": FmuSpec("References", "loop_slaves", "ReferencesSlave",
+                          (("references", "references.csv"),)),
+}
+#: Data files bundled by default (``--references`` and so on override them).
+DEFAULT_DATA = {"references": REPO / "models" / "references.csv"}
 
 
 def _package_files() -> list[Path]:
@@ -110,24 +119,33 @@ def _install_shims(fmu: Path, model: str, shims: dict[str, Path]) -> None:
     tmp.replace(fmu)
 
 
-def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path) -> Path:
-    """Build one FMU into *out_dir* and return its path."""
-    from . import slave as slave_module
+def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path, data=None) -> Path:
+    """Build one FMU into *out_dir* and return its path; *data* maps data option names
+    (see :class:`FmuSpec`) to files, default :data:`DEFAULT_DATA`."""
+    import importlib
 
-    slave_cls = getattr(slave_module, spec.slave)
+    slave_cls = getattr(importlib.import_module(f"{__package__}.{spec.module}"), spec.slave)
+    data = {**DEFAULT_DATA, **(data or {})}
     stage = work / spec.model
     pkg = stage / "helifmu"
     shutil.copytree(PACKAGE, pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c"))
+    extra = []
+    for option, name in spec.data:
+        shutil.copy(data[option], stage / name)
+        extra.append(stage / name)
+    if spec.model == "References":
+        from .loop_slaves import read_references
+        read_references(stage / "references.csv")  # a bad file fails the build, not the FMU
     tag = source_tag()
     script = stage / f"{spec.model}_{tag}.py"
-    script.write_text(STUB.format(tag=tag, model=spec.model, slave=spec.slave,
+    script.write_text(STUB.format(tag=tag, model=spec.model, module=spec.module, slave=spec.slave,
                                   doc=slave_cls.description))
     doc = stage / "documentation"
     doc.mkdir()
     (doc / "index.html").write_text(index_html(spec.model, slave_cls.description, slave_cls.table))
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = Path(FmuBuilder.build_FMU(
-        script, dest=out_dir / f"{spec.model}.fmu", project_files=[pkg],
+        script, dest=out_dir / f"{spec.model}.fmu", project_files=[pkg, *extra],
         documentation_folder=doc, needsExecutionTool=False,
         canHandleVariableCommunicationStepSize=True,
         canGetAndSetFMUstate=True, canSerializeFMUstate=True))
@@ -136,13 +154,43 @@ def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path) -> P
     return fmu
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names=None) -> list[Path]:
-    """Build the FMUs called *names* (default: all) into *out_dir*."""
+#: Components of the closed loop in their Gauss–Seidel order (see helifmu.master).
+LOOP = ("Controller", "Helicopter", "References")
+#: Plant parameters that the mismatch parameter sets scale (masses and inertias).
+MISMATCHED = ("m_F", "m_MR", "I_F11", "I_F22", "I_F33", "I_MR11")
+
+
+def loop_parameter_sets() -> dict[str, dict[str, float]]:
+    """``nominal`` (the defaults), ``plant_heavy`` and ``plant_light`` (the Helicopter's masses
+    and inertias 20% above and below what the Controller assumes)."""
+    from ..variables import DEFAULTS
+
+    sets = {"nominal": {f"Helicopter.{n}": DEFAULTS[n] for n in MISMATCHED}}
+    for name, k in (("plant_heavy", 1.2), ("plant_light", 0.8)):
+        sets[name] = {f"Helicopter.{n}": DEFAULTS[n] * k for n in MISMATCHED}
+    return sets
+
+
+def build_loop_ssp(out_dir: Path) -> Path:
+    """``HelicopterLoop.ssp``: the three FMUs of *out_dir*, connected by name."""
+    from ..ssp import write_ssp
+
+    return write_ssp(Path(out_dir) / "HelicopterLoop.ssp", "HelicopterLoop",
+                     {n: Path(out_dir) / f"{n}.fmu" for n in LOOP}, loop_parameter_sets(),
+                     default_set="nominal", stop_time=60.0, step_size=0.01)
+
+
+def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None) -> list[Path]:
+    """Build the FMUs called *names* (default: all) into *out_dir*, and the loop's SSP when
+    all of its FMUs are there."""
     names = list(FMUS) if not names else names
     with tempfile.TemporaryDirectory(prefix="helifmu_build_") as tmp:
         work = Path(tmp)
         shims = compile_shims(work)
-        return [build(FMUS[n], Path(out_dir), shims, work) for n in names]
+        built = [build(FMUS[n], Path(out_dir), shims, work, data) for n in names]
+    if all((Path(out_dir) / f"{n}.fmu").exists() for n in LOOP):
+        built.append(build_loop_ssp(out_dir))
+    return built
 
 
 def main(argv=None) -> int:
@@ -153,6 +201,8 @@ def main(argv=None) -> int:
                         help=f"output folder (default: {DEFAULT_OUT})")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"FMUs to build (default: all of {', '.join(FMUS)})")
+    parser.add_argument("--references", type=Path, default=DEFAULT_DATA["references"],
+                        help=f"reference CSV for References.fmu (default: {DEFAULT_DATA['references']})")
     parser.add_argument("--list", action="store_true", help="list the FMUs that can be built and exit")
     args = parser.parse_args(argv)
     unknown = [m for m in args.models if m not in FMUS]
@@ -162,6 +212,6 @@ def main(argv=None) -> int:
         for name, spec in FMUS.items():
             print(f"{name}: {spec.slave}")
         return 0
-    for fmu in build_all(args.out, args.models):
+    for fmu in build_all(args.out, args.models, {"references": args.references}):
         print(f"built {fmu}")
     return 0

@@ -102,6 +102,9 @@ class TableSlave(Fmi2Slave):
         """Advance from t to t + h; return False (fmi2Discard) when the step fails."""
         raise NotImplementedError
 
+    def _started(self, start_time: float) -> None:
+        """Hook: fmi2SetupExperiment gave the start time."""
+
     def _snapshot(self) -> dict:
         return {}
 
@@ -128,6 +131,7 @@ class TableSlave(Fmi2Slave):
                 self.fail(f"tolerance = {tolerance!r}: must be a positive finite number")
             self.tolerance = tolerance
         self.start_time = start_time
+        self._started(start_time)
 
     @fmi_call()
     def exit_initialization_mode(self):
@@ -231,12 +235,9 @@ class HelicopterSlave(TableSlave):
     _X = [HELICOPTER.vr(n) for n in STATES]
     _Q7, _U7, _OMEGA = HELICOPTER.vr("q7"), HELICOPTER.vr("u7"), HELICOPTER.vr("omega_MR")
     # Contiguous value references, copied as slices: inputs, q1..q6, u1..u6.
-    _IN = slice(HELICOPTER.vr("f_MR3"), HELICOPTER.vr("t_TR2") + 1)
-    _Q = slice(HELICOPTER.vr("q1"), HELICOPTER.vr("q6") + 1)
-    _U = slice(HELICOPTER.vr("u1"), HELICOPTER.vr("u6") + 1)
-    assert [HELICOPTER[i].name for i in range(len(HELICOPTER))][_IN] == list(HELICOPTER.names("input"))
-    assert [HELICOPTER[i].name for i in range(len(HELICOPTER))][_Q] + \
-        [HELICOPTER[i].name for i in range(len(HELICOPTER))][_U] == list(STATES)
+    _IN = HELICOPTER.span(HELICOPTER.names("input"))
+    _Q = HELICOPTER.span(STATES[:6])
+    _U = HELICOPTER.span(STATES[6:])
 
     def __init__(self, **kwargs):
         self.model: HelicopterModel | None = None

@@ -1,0 +1,160 @@
+"""SSP 1.0 system descriptions: write the closed loop as an ``.ssp`` and read one back.
+
+An ``.ssp`` is a zip with ``SystemStructure.ssd`` (components, connectors, connections,
+parameter bindings, default experiment) and ``resources/`` (the FMUs and the ``.ssv``
+parameter sets). Connections are made by name: every input is connected to the output of
+the same name of another component ("Helicopter.q1 -> Controller.q1"). Parameter values in
+``.ssv`` files are named ``Component.variable``.
+"""
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.dom.minidom import parseString
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV)):
+    ET.register_namespace(_prefix, _uri)
+
+
+def _q(ns, tag):
+    return f"{{{ns}}}{tag}"
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+
+@dataclass
+class System:
+    """What a master needs from an SSP: components in order, connections, parameter sets."""
+
+    name: str
+    components: dict[str, str]                   # name -> FMU path inside the .ssp
+    connections: list[Connection]
+    parameter_sets: dict[str, dict[str, float]] = field(default_factory=dict)  # name -> values
+    default_set: str | None = None
+    start_time: float = 0.0
+    stop_time: float | None = None
+
+
+def connect_by_name(fmus: dict[str, Path]) -> list[Connection]:
+    """Connect every input to the one output of the same name of another component."""
+    outputs: dict[str, list[str]] = {}
+    inputs: dict[str, list[str]] = {}
+    for comp, fmu in fmus.items():
+        for v in read_model_description(str(fmu)).modelVariables:
+            if v.causality == "output":
+                outputs.setdefault(v.name, []).append(comp)
+            elif v.causality == "input":
+                inputs.setdefault(comp, []).append(v.name)
+    connections = []
+    for comp, names in inputs.items():
+        for name in names:
+            sources = [c for c in outputs.get(name, []) if c != comp]
+            if len(sources) != 1:
+                raise ValueError(f"input {comp}.{name} needs exactly one output named {name}, "
+                                 f"found {len(sources)}")
+            connections.append(Connection(sources[0], name, comp, name))
+    return connections
+
+
+def _ssv(name: str, values: dict[str, float], units: dict[str, str]) -> bytes:
+    root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=name)
+    params = ET.SubElement(root, _q(SSV, "Parameters"))
+    for pname, value in values.items():
+        p = ET.SubElement(params, _q(SSV, "Parameter"), name=pname)
+        attrs = {"value": repr(float(value))}
+        if units.get(pname):
+            attrs["unit"] = units[pname]
+        ET.SubElement(p, _q(SSV, "Real"), attrs)
+    return _pretty(root)
+
+
+def _pretty(root) -> bytes:
+    return parseString(ET.tostring(root, encoding="utf-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def write_ssp(path: Path, name: str, fmus: dict[str, Path], parameter_sets: dict[str, dict[str, float]],
+              default_set: str, stop_time: float, step_size: float) -> Path:
+    """Write an SSP 1.0 archive with *fmus* (in this order: the Gauss–Seidel order of
+    :mod:`helifmu.master`), connections by name and the parameter sets; the system binds
+    *default_set*."""
+    from .variables import UNITS
+
+    descriptions = {c: read_model_description(str(f)) for c, f in fmus.items()}
+    connections = connect_by_name(fmus)
+    units_used = set()
+    root = ET.Element(_q(SSD, "SystemStructureDescription"), version="1.0", name=name)
+    system = ET.SubElement(root, _q(SSD, "System"), name=name)
+    bindings = ET.SubElement(system, _q(SSD, "ParameterBindings"))
+    ET.SubElement(bindings, _q(SSD, "ParameterBinding"), source=f"resources/{default_set}.ssv")
+    elements = ET.SubElement(system, _q(SSD, "Elements"))
+    var_units = {}
+    for comp, md in descriptions.items():
+        el = ET.SubElement(elements, _q(SSD, "Component"), name=comp,
+                           type="application/x-fmu-sharedlibrary", source=f"resources/{comp}.fmu")
+        conns = ET.SubElement(el, _q(SSD, "Connectors"))
+        for v in md.modelVariables:
+            var_units[f"{comp}.{v.name}"] = v.unit
+            if v.causality in ("input", "output", "parameter"):
+                c = ET.SubElement(conns, _q(SSD, "Connector"), name=v.name, kind=v.causality)
+                ET.SubElement(c, _q(SSC, "Real"), {"unit": v.unit} if v.unit else {})
+                if v.unit:
+                    units_used.add(v.unit)
+    conn_el = ET.SubElement(system, _q(SSD, "Connections"))
+    for c in connections:
+        ET.SubElement(conn_el, _q(SSD, "Connection"), startElement=c.start_element,
+                      startConnector=c.start_connector, endElement=c.end_element,
+                      endConnector=c.end_connector)
+    units = ET.SubElement(root, _q(SSD, "Units"))
+    for u in sorted(units_used):
+        ET.SubElement(ET.SubElement(units, _q(SSC, "Unit"), name=u), _q(SSC, "BaseUnit"),
+                      {k: str(e) for k, e in UNITS[u].items()})
+    ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(float(stop_time)))
+    path = Path(path)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", _pretty(root))
+        for comp, fmu in fmus.items():
+            z.write(fmu, f"resources/{comp}.fmu")
+        for set_name, values in parameter_sets.items():
+            z.writestr(f"resources/{set_name}.ssv", _ssv(set_name, values, var_units))
+    return path
+
+
+def read_ssp(path: Path) -> System:
+    """The components (in document order), connections, parameter sets (every ``.ssv`` in
+    ``resources/``) and the system's bound set of an SSP 1.0 archive."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+        system = root.find(_q(SSD, "System"))
+        components = {c.get("name"): c.get("source")
+                      for c in system.find(_q(SSD, "Elements")).findall(_q(SSD, "Component"))}
+        connections = [Connection(c.get("startElement"), c.get("startConnector"),
+                                  c.get("endElement"), c.get("endConnector"))
+                       for c in system.find(_q(SSD, "Connections")).findall(_q(SSD, "Connection"))]
+        sets = {}
+        for name in z.namelist():
+            if name.endswith(".ssv"):
+                pset = ET.fromstring(z.read(name))
+                sets[Path(name).stem] = {
+                    p.get("name"): float(p.find(_q(SSV, "Real")).get("value"))
+                    for p in pset.find(_q(SSV, "Parameters")).findall(_q(SSV, "Parameter"))}
+        default = None
+        binding = system.find(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}")
+        if binding is not None and binding.get("source"):
+            default = Path(binding.get("source")).stem
+        exp = root.find(_q(SSD, "DefaultExperiment"))
+        start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
+        stop = float(exp.get("stopTime")) if exp is not None and exp.get("stopTime") else None
+    return System(root.get("name"), components, connections, sets, default, start, stop)
