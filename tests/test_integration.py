@@ -145,7 +145,8 @@ def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     out = subprocess.run(
         [sys.executable, "-c", "import sys; from helifmu.fmi import build as b; "
          "from pathlib import Path; b.PACKAGE = Path(sys.argv[1]); "
-         "print(b.build_all(Path(sys.argv[2]))[0])", str(moon / "helifmu"), str(tmp_path / "moon_fmu")],
+         "print(b.build_all(Path(sys.argv[2]), [\"Helicopter\"])[0])", str(moon / "helifmu"),
+         str(tmp_path / "moon_fmu")],
         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(moon)})
     assert out.returncode == 0, out.stderr
     moon_fmu = out.stdout.strip().splitlines()[-1]

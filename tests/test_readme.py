@@ -1,10 +1,13 @@
-"""The README's variable table is the one generated from the variable table."""
+"""The README's variable tables are the ones generated from the variable tables."""
 from pathlib import Path
 
-from helifmu.fmi.docs import markdown_table
+import pytest
+
+from helifmu.fmi.docs import TABLES, markdown_table
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_readme_variable_table_matches_the_code():
-    assert markdown_table() in README.read_text()
+@pytest.mark.parametrize("model", sorted(TABLES))
+def test_readme_variable_table_matches_the_code(model):
+    assert markdown_table(TABLES[model]) in README.read_text()

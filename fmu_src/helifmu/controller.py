@@ -43,7 +43,8 @@ class ControllerError(ValueError):
 
 @dataclass
 class Output:
-    """The six Helicopter inputs and whether thrust or tilt saturated."""
+    """The six Helicopter inputs, whether thrust or tilt saturated, and for inspection the
+    desired angular acceleration (in F) and direction of the rotor force (in N)."""
 
     f_MR3: float
     t_MR1: float
@@ -52,6 +53,8 @@ class Output:
     f_TR2: float
     t_TR2: float
     saturated: bool
+    alpha: tuple = ()
+    direction: tuple = ()
 
     def as_list(self):
         return [self.f_MR3, self.t_MR1, self.t_MR2, self.t_MR3, self.f_TR2, self.t_TR2]
@@ -168,7 +171,7 @@ class FlightController:
         t_TR2 = p["k_Q_TR"] * f_TR2
         t_MR1 = _clamp(c.K4p4 * al1 - c.d_H * f_TR2 - (c.K456 * u6 + c.K45) * u5, p["t_MR_max"])
         t_MR2 = _clamp(c.K5p5 * al2 - t_TR2 - (c.K546 * u6 + c.K54) * u4, p["t_MR_max"])
-        return Output(thrust, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2, saturated)
+        return Output(thrust, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2, saturated, (al1, al2, al3), (b1, b2, b3))
 
     def integrate(self, x, r, xi, h, saturated: bool) -> list:
         """The integrator after a step of h: ``xi + h (r - p)``, held while saturated,

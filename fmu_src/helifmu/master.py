@@ -9,8 +9,10 @@ Orderings, at each communication point t_k:
   At initialization the inputs are set the same way, in that order, before each
   fmi2ExitInitializationMode.
 - ``jacobi``: every component steps from the outputs the others had after the previous
-  step; nothing is exchanged before the first step, so the inputs then have their start
-  values (as in fmpy.ssp and libcosim). Every connection lags one step.
+  step: every connection lags one step. Before the first step the outputs after
+  initialization are exchanged (as libcosim and ecos do); with ``initial_exchange=False``
+  nothing is exchanged then and the inputs keep their start values for the first step (as
+  fmpy.ssp does).
 
 Parameters and start values come from the SSP's parameter sets (``.ssv``, names
 ``Component.variable``) and from the caller. The result holds every output of every
@@ -91,11 +93,14 @@ class Master:
         More parameters and start values, ``{"Helicopter.q3": 10.0}``, applied last.
     tolerance : float, optional
         Passed to every fmi2SetupExperiment.
+    initial_exchange : bool
+        Jacobi only: exchange the outputs after initialization before the first step.
     """
 
     def __init__(self, ssp, step_size: float = 0.01, ordering: str = "gauss-seidel",
                  parameter_set: str | None = None, values: dict | None = None,
-                 tolerance: float | None = None):
+                 tolerance: float | None = None, initial_exchange: bool = True):
+        self.initial_exchange = initial_exchange
         if ordering not in ORDERINGS:
             raise ValueError(f"ordering {ordering!r}: choose one of {', '.join(ORDERINGS)}")
         if not step_size > 0.0:
@@ -183,7 +188,7 @@ class Master:
         rows[0] = [v for c in comps for v in c.values]
         times = start + h * np.arange(n_steps + 1)
         bar = _Progress(n_steps) if progress else None
-        jacobi_started = False
+        jacobi_started = self.initial_exchange
         for k in range(n_steps):
             t = start + k * h
             if gauss_seidel:
@@ -280,6 +285,8 @@ def main(argv=None) -> int:
     ap.add_argument("--set", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
                     help="a parameter or start value, e.g. --set Controller.Kp_xy 3")
     ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU")
+    ap.add_argument("--no-initial-exchange", action="store_true",
+                    help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp)")
     ap.add_argument("-o", "--output", type=Path, help="results CSV (default: models/results/<ssp>.csv)")
     ap.add_argument("--plot", type=Path, help="PNG plot (default: beside the CSV)")
     ap.add_argument("--no-progress", action="store_true")
@@ -292,7 +299,8 @@ def main(argv=None) -> int:
             values[name] = float(value)
         except ValueError:
             ap.error(f"--set {name} {value}: the value must be a number")
-    master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values, args.tolerance)
+    master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
+                    args.tolerance, initial_exchange=not args.no_initial_exchange)
     result = master.run(args.stop_time, progress=not args.no_progress)
     out = args.output or repo_models / "results" / f"{args.ssp.stem}.csv"
     out.parent.mkdir(parents=True, exist_ok=True)

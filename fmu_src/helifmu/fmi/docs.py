@@ -1,12 +1,13 @@
-"""Documentation generated from the variable table: the FMU's ``documentation/index.html``
-and the Markdown variable table of the README (``python -m helifmu.fmi.docs``)."""
+"""Documentation generated from the variable tables: each FMU's ``documentation/index.html``
+and the Markdown variable tables of the README (``python -m helifmu.fmi.docs [MODEL ...]``)."""
 from __future__ import annotations
 
 import html
+import inspect
 import sys
 
 from ..model import SINGULARITY_COS
-from ..variables import HELICOPTER, Table
+from ..variables import CONTROLLER, HELICOPTER, REFERENCES, Table
 
 #: The equations as the FMU implements them (paper numbering), for people to read.
 EQUATIONS = """\
@@ -46,41 +47,65 @@ def markdown_table(table: Table = HELICOPTER) -> str:
     return "\n".join(rows)
 
 
-def index_html(model_name: str, description: str, table: Table = HELICOPTER) -> str:
-    """The FMU's ``documentation/index.html``."""
-    e = html.escape
-    rows = "\n".join(
-        f"<tr><td>{vr}</td><td><code>{e(v.name)}</code></td><td>{v.causality}</td>"
-        f"<td>{v.variability}</td><td>{e(v.unit)}</td><td>{_start(v)}</td><td>{e(v.description)}</td></tr>"
-        for vr, v in enumerate(table))
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{e(model_name)}</title>
-<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:.2em .6em;border-bottom:1px solid #ccc;text-align:left}}pre{{background:#f6f6f6;padding:1em}}</style>
-</head><body>
-<h1>{e(model_name)}</h1>
-<p>{e(description)}.</p>
-<p>FMI 2.0 co-simulation. Inputs are held constant over each communication step; inside a step
-the states are integrated by an adaptive Dormand&ndash;Prince 5(4) method whose relative (and
-absolute) tolerance is the one given to fmi2SetupExperiment, else the DefaultExperiment's.
-Start values of the outputs q1&hellip;q7, u1&hellip;u6 are the initial conditions.</p>
-<h2>Errors</h2>
-<ul>
+#: What each FMU's documentation says besides its variable table: (title, HTML) sections.
+HELICOPTER_SECTIONS = (
+    ("Behaviour", """<p>FMI 2.0 co-simulation. Inputs are held constant over each communication
+step; inside a step the states are integrated by an adaptive Dormand&ndash;Prince 5(4) method
+whose relative (and absolute) tolerance is the one given to fmi2SetupExperiment, else the
+DefaultExperiment's. Start values of the outputs q1&hellip;q7, u1&hellip;u6 are the initial
+conditions.</p>"""),
+    ("Errors", f"""<ul>
 <li>A NaN or infinite value set for any variable: fmi2Error, naming the variable.</li>
 <li>A mass or inertia that is not positive, or K4p4, K5p5, K6p6 not positive: fmi2Error at
 fmi2ExitInitializationMode, naming the parameter and the rule.</li>
 <li>|cos q5| &lt; {SINGULARITY_COS:g} (pitch &plusmn;90&deg;, the body-123 singularity of eq. (14)), or a
 step the integrator cannot complete: fmi2Discard, the FMU stays at the start of the step.</li>
 <li>A communication step size that is not positive: fmi2Error.</li>
-</ul>
+</ul>"""),
+    ("Equations", """<p>Sandino, Bejar, Ollero, &ldquo;Tutorial for the application of Kane&rsquo;s
+Method to model a small-size helicopter&rdquo;, RED-UAS 2011. Frames N (inertial, n3 up), F
+(fuselage, body-123 angles q4, q5, q6) and MR (rotor, q7 about f3).</p>
+<pre>""" + html.escape(EQUATIONS) + "</pre>"),
+)
+
+
+def _pre(text: str) -> str:
+    return f"<pre>{html.escape(inspect.cleandoc(text))}</pre>"
+
+
+def sections_for(model: str):
+    """The documentation sections of the FMU *model*."""
+    if model == "Helicopter":
+        return HELICOPTER_SECTIONS
+    from .. import controller
+    from . import loop_slaves
+    if model == "Controller":
+        return (("Control law", _pre(controller.__doc__)), ("Timing", _pre(loop_slaves.__doc__)),
+                ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A gain or limit "
+                 "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode.</p>"))
+    return (("Data", _pre(loop_slaves.ReferencesSlave.__doc__)), ("Timing", _pre(loop_slaves.__doc__)))
+
+
+def index_html(model_name: str, description: str, table: Table = HELICOPTER, sections=None) -> str:
+    """The FMU's ``documentation/index.html``."""
+    e = html.escape
+    rows = "\n".join(
+        f"<tr><td>{vr}</td><td><code>{e(v.name)}</code></td><td>{v.causality}</td>"
+        f"<td>{v.variability}</td><td>{e(v.unit)}</td><td>{_start(v)}</td><td>{e(v.description)}</td></tr>"
+        for vr, v in enumerate(table))
+    body = "\n".join(f"<h2>{e(title)}</h2>\n{content}" for title, content in
+                     (sections if sections is not None else sections_for(model_name)))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{e(model_name)}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}td,th{{padding:.2em .6em;border-bottom:1px solid #ccc;text-align:left}}pre{{background:#f6f6f6;padding:1em}}</style>
+</head><body>
+<h1>{e(model_name)}</h1>
+<p>{e(description)}.</p>
+{body}
 <h2>Variables</h2>
 <table><tr><th>vr</th><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th><th>description</th></tr>
 {rows}
 </table>
-<h2>Equations</h2>
-<p>Sandino, Bejar, Ollero, &ldquo;Tutorial for the application of Kane&rsquo;s Method to model a
-small-size helicopter&rdquo;, RED-UAS 2011. Frames N (inertial, n3 up), F (fuselage, body-123 angles
-q4, q5, q6) and MR (rotor, q7 about f3).</p>
-<pre>{e(EQUATIONS)}</pre>
 <h2>Host requirements</h2>
 <p>This FMU runs Python code: the host needs a Python 3 interpreter (standard library only).
 A host that is not itself Python must load libpython first (on Linux:
@@ -89,5 +114,9 @@ A host that is not itself Python must load libpython first (on Linux:
 """
 
 
+TABLES = {"Helicopter": HELICOPTER, "Controller": CONTROLLER, "References": REFERENCES}
+
+
 if __name__ == "__main__":
-    sys.stdout.write(markdown_table() + "\n")
+    for name in sys.argv[1:] or ["Helicopter"]:
+        sys.stdout.write(markdown_table(TABLES[name]) + "\n")

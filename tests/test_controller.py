@@ -1,0 +1,164 @@
+"""The flight controller: the inversion of eq. (34) against the plant's own equations, the
+short way round in yaw, saturation, and the Controller and References FMUs' behaviour."""
+from __future__ import annotations
+
+import math
+import random
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from helifmu.controller import ControllerError, FlightController
+from helifmu.fmi.build import build_all
+from helifmu.model import Coefficients, make_rhs
+from helifmu.variables import CONTROLLER, DEFAULTS, STATES
+
+ERROR = 3
+
+
+def test_hover_command_balances_weight_and_reaction_torque():
+    c = FlightController().control([0.0] * 12, [0, 0, 0, 0], [0, 0, 0])
+    m_g = (DEFAULTS["m_F"] + DEFAULTS["m_MR"]) * DEFAULTS["g"]
+    assert c.f_MR3 == pytest.approx(m_g)
+    assert c.t_MR3 == pytest.approx(-0.06 * m_g)                     # rotor drag model
+    assert DEFAULTS["d_O_TRO1"] * c.f_TR2 + c.t_MR3 == pytest.approx(0.0, abs=1e-12)  # yaw balance
+    assert c.t_TR2 == pytest.approx(0.01 * c.f_TR2)
+
+
+def test_commands_give_the_desired_angular_acceleration():
+    """With the controller's own vehicle as plant, the plant's eq. (34) evaluated at the
+    sampled state returns exactly the angular acceleration the controller asked for:
+    the inversion, gyroscopic terms included, is exact."""
+    rng = random.Random(7)
+    fc = FlightController()
+    rhs = make_rhs(Coefficients.from_parameters())
+    seen = 0
+    for _ in range(50):
+        x = [rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1),
+             rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-math.pi, math.pi),
+             *[rng.uniform(-0.5, 0.5) for _ in range(6)]]
+        out = fc.control(x, [0.5, -0.5, 0.2, 0.3], [0, 0, 0])
+        limited = (abs(out.t_MR1) >= fc.p["t_MR_max"] or abs(out.t_MR2) >= fc.p["t_MR_max"]
+                   or abs(out.f_TR2) >= fc.p["f_TR2_max"])
+        if limited:
+            continue
+        seen += 1
+        np.testing.assert_allclose(rhs(x, out.as_list())[9:12], out.alpha, rtol=1e-12, atol=1e-10)
+    assert seen > 40
+
+
+def test_yaw_error_is_taken_the_short_way_round():
+    fc = FlightController()
+    x = [0.0] * 12
+    x[STATES.index("q6")] = -3.0
+    assert fc.control(x, [0, 0, 0, 3.0], [0, 0, 0]).alpha[2] < 0.0          # from -3.0 down through -pi to 3.0: 0.28 rad, not 6 rad up
+    x[STATES.index("q6")] = 3.0
+    assert fc.control(x, [0, 0, 0, -3.0], [0, 0, 0]).alpha[2] > 0.0
+
+
+def test_tilt_and_thrust_saturate():
+    fc = FlightController()
+    out = fc.control([0.0] * 12, [100.0, 0, 0, 0], [0, 0, 0])
+    assert out.saturated
+    assert math.acos(out.direction[2]) == pytest.approx(fc.p["tilt_max"])
+    out = fc.control([0.0] * 12, [0, 0, 100.0, 0], [0, 0, 0])
+    assert out.f_MR3 == fc.p["f_MR3_max"] and out.saturated
+    # the integrator holds while saturated
+    assert fc.integrate([0.0] * 12, [0, 0, 100.0, 0], [0.1, 0.2, 0.3], 0.01, True) == [0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize("name,value,rule", [("Kp_xy", -1.0, "must be positive"),
+                                             ("tilt_max", 2.0, "between 0 and pi/2"),
+                                             ("m_F", 0.0, "must be positive"),
+                                             ("Kd_att", math.nan, "finite")])
+def test_bad_controller_parameters_are_named(name, value, rule):
+    with pytest.raises((ControllerError, ValueError), match=rule) as e:
+        FlightController(**{name: value})
+    assert name in str(e.value)
+
+
+@pytest.fixture(scope="session")
+def controller_fmu(built):
+    return built["Controller"]
+
+
+@pytest.fixture(scope="session")
+def references_fmu(built):
+    return built["References"]
+
+
+@pytest.mark.parametrize("model", ["Controller", "References"])
+def test_loop_fmus_validate_and_document_every_variable(built, model):
+    from fmpy import read_model_description
+    out = subprocess.run([str(__import__("pathlib").Path(__import__("sys").executable).with_name("fmpy")),
+                          "validate", str(built[model])], capture_output=True, text=True)
+    assert "No problems found" in out.stdout, out.stdout + out.stderr
+    md = read_model_description(str(built[model]))
+    assert all(v.description and v.unit for v in md.modelVariables)
+    assert all(u.dependencies == [] for u in md.outputs)
+
+
+def test_controller_fmu_errors(controller_fmu):
+    from conftest import Instance
+    c = Instance(controller_fmu)
+    try:
+        c.slave.setupExperiment(startTime=0.0)
+        c.set(Kp_xy=-2.0)
+        c.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            c.slave.exitInitializationMode()
+        assert e.value.status == ERROR and "parameter Kp_xy = -2.0: must be positive" in c.messages()
+        c.slave.reset()
+        c.init()
+        with pytest.raises(FMICallException) as e:
+            c.set(q1=math.nan)
+        assert e.value.status == ERROR and "q1 = nan" in c.messages()
+    finally:
+        c.close()
+
+
+def test_controller_fmu_state_replay(controller_fmu):
+    from conftest import Instance
+    c = Instance(controller_fmu)
+    try:
+        c.init(q1_ref=0.5, q3=0.1)
+        outs = ["f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2"]
+        for _ in range(20):
+            c.step(0.01)
+        state = c.slave.getFMUstate()
+        t = c.t
+        first = [(c.step(0.01), c.get(*outs))[1] for _ in range(20)]
+        c.slave.setFMUstate(state)
+        c.t = t
+        again = [(c.step(0.01), c.get(*outs))[1] for _ in range(20)]
+        assert first == again
+        assert first[0] != first[-1]       # the integrator moved the commands
+    finally:
+        c.close()
+
+
+def test_references_fmu_holds_rows(references_fmu):
+    from conftest import Instance
+    r = Instance(references_fmu)
+    try:
+        r.init()
+        seen = []
+        for _ in range(1600):
+            r.step(0.01)
+            seen.append(r.get("q1_ref", "q2_ref")[0])
+        # the host's accumulated time (0.01 added 500 times) still steps at t = 5 s
+        assert seen[498] == 0.0 and seen[499] == 1.0 and seen[-1] == 1.0
+    finally:
+        r.close()
+
+
+def test_bad_reference_csv_fails_the_build(tmp_path):
+    bad = tmp_path / "refs.csv"
+    bad.write_text("time,q1_ref,q2_ref,q3_ref,yaw\n0,0,0,0,0\n")
+    with pytest.raises(ValueError, match="header must be time,q1_ref,q2_ref,q3_ref,q6_ref"):
+        build_all(tmp_path / "out", ["References"], {"references": bad})
+    bad.write_text("time,q1_ref,q2_ref,q3_ref,q6_ref\n5,0,0,0,0\n1,0,0,0,0\n")
+    with pytest.raises(ValueError, match="line 3: time 1.0 is before 5.0"):
+        build_all(tmp_path / "out", ["References"], {"references": bad})
