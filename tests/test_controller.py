@@ -162,3 +162,26 @@ def test_bad_reference_csv_fails_the_build(tmp_path):
     bad.write_text("time,q1_ref,q2_ref,q3_ref,q6_ref\n5,0,0,0,0\n1,0,0,0,0\n")
     with pytest.raises(ValueError, match="line 3: time 1.0 is before 5.0"):
         build_all(tmp_path / "out", ["References"], {"references": bad})
+
+
+def test_gains_are_tunable_during_the_simulation(controller_fmu):
+    from conftest import Instance
+    c, twin = Instance(controller_fmu, name="tuned"), Instance(controller_fmu, name="twin")
+    try:
+        for inst in (c, twin):
+            inst.init(q1_ref=0.5)
+            inst.step(0.01)
+        c.set(Kp_xy=2.0 * CONTROLLER["Kp_xy"].start)
+        c.step(0.01)
+        twin.step(0.01)
+        assert c.get("t_MR1", "t_MR2") != twin.get("t_MR1", "t_MR2")
+        with pytest.raises(FMICallException) as e:
+            c.set(tilt_max=3.0)
+        assert e.value.status == ERROR and "tilt_max = 3.0" in c.messages()
+        assert c.get("tilt_max") == [CONTROLLER["tilt_max"].start]   # refused: unchanged
+        with pytest.raises(FMICallException):
+            c.set(m_F=9.0)                                             # vehicle: fixed
+        c.step(0.01)
+    finally:
+        c.close()
+        twin.close()

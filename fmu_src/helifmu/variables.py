@@ -175,7 +175,7 @@ DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
 
 
 def _gain(name, unit, start, description, positive=True):
-    return Variable(name, "parameter", "fixed", unit, description, start, "exact", positive)
+    return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive)
 
 
 _MEASURED = tuple(

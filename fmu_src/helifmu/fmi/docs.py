@@ -39,11 +39,13 @@ def _start(v) -> str:
 
 
 def markdown_table(table: Table = HELICOPTER) -> str:
-    """The variable table as Markdown (value reference, name, causality, unit, start, description)."""
-    rows = ["| vr | name | causality | unit | start | description |",
-            "|---:|---|---|---|---:|---|"]
+    """The variable table as Markdown (value reference, name, causality, variability, unit,
+    start, description)."""
+    rows = ["| vr | name | causality | variability | unit | start | description |",
+            "|---:|---|---|---|---|---:|---|"]
     for vr, v in enumerate(table):
-        rows.append(f"| {vr} | `{v.name}` | {v.causality} | {v.unit} | {_start(v)} | {v.description} |")
+        rows.append(f"| {vr} | `{v.name}` | {v.causality} | {v.variability} | {v.unit} | {_start(v)} "
+                    f"| {v.description} |")
     return "\n".join(rows)
 
 

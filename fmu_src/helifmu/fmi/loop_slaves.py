@@ -51,6 +51,9 @@ class ControllerSlave(TableSlave):
         v = self.values
         v[self._OUT] = self.controller.control(v[self._X], v[self._R], self.xi).as_list()
 
+    def _tuned(self):
+        self.controller = self._build()  # checks the new gains and limits
+
     def _step(self, t, h):
         v, fc = self.values, self.controller
         x, r = v[self._X], v[self._R]

@@ -102,6 +102,9 @@ class TableSlave(Fmi2Slave):
         """Advance from t to t + h; return False (fmi2Discard) when the step fails."""
         raise NotImplementedError
 
+    def _tuned(self) -> None:
+        """Hook: tunable parameters changed after initialization; raise FmuError to refuse."""
+
     def _started(self, start_time: float) -> None:
         """Hook: fmi2SetupExperiment gave the start time."""
 
@@ -174,13 +177,21 @@ class TableSlave(Fmi2Slave):
                 self.fail(f"{var.name} = {value!r}: must be a finite number ({var.description}, {var.unit})")
             if var.initial == "calculated":
                 self.fail(f"{var.name} is calculated by the FMU and cannot be set")
-            if self.initialized and var.causality != "input":
-                self.fail(f"{var.name} is a {var.causality} start value and can only be set "
+            if self.initialized and var.causality != "input" and var.variability != "tunable":
+                self.fail(f"{var.name} is a {var.variability} {var.causality} and can only be set "
                           "before fmi2ExitInitializationMode")
+        tuned = self.initialized and any(table[vr].variability == "tunable" for vr in vrs)
+        old = list(self.values)
         for vr, value in zip(vrs, values):
             self.values[vr] = float(value)
         if not self.initialized:
             self._update_calculated()
+        elif tuned:
+            try:
+                self._tuned()
+            except FmuError:
+                self.values = old  # a rejected value leaves the FMU as it was
+                raise
 
     def _no_such(self, kind, vrs):
         self.fail(f"{self.modelName} has no {kind} variables (value references {list(vrs)})")
