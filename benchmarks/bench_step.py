@@ -21,7 +21,7 @@ from fmpy.fmi2 import FMU2Slave
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
-from helifmu.model import Coefficients, make_rhs  # noqa: E402
+from helifmu.model import make_rhs  # noqa: E402
 from helifmu.variables import DEFAULTS, INPUTS, STATES  # noqa: E402
 
 H = 0.01
@@ -58,7 +58,7 @@ def time_fmu(fmu: Path, start: dict, steps: int, tol: float) -> float:
 
 
 def time_scipy(start: dict, steps: int, tol: float) -> float:
-    rhs = make_rhs(Coefficients.from_parameters())
+    rhs = make_rhs()
     f = [FORCES[n] for n in INPUTS]
     y = np.array([start.get(n, 0.0) for n in STATES])
     fun = lambda t, x: rhs(x, f)  # noqa: E731

@@ -12,7 +12,7 @@ from fmpy.fmi1 import FMICallException
 
 from helifmu.controller import ControllerError, FlightController
 from helifmu.fmi.build import build_all
-from helifmu.model import Coefficients, make_rhs
+from helifmu.model import make_rhs
 from helifmu.variables import CONTROLLER, DEFAULTS, STATES
 
 ERROR = 3
@@ -33,7 +33,7 @@ def test_commands_give_the_desired_angular_acceleration():
     the inversion, gyroscopic terms included, is exact."""
     rng = random.Random(7)
     fc = FlightController()
-    rhs = make_rhs(Coefficients.from_parameters())
+    rhs = make_rhs()
     seen = 0
     for _ in range(50):
         x = [rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1),

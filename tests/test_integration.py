@@ -191,3 +191,15 @@ def test_binaries_are_the_shim_in_front_of_pythonfmu(helicopter_fmu, tmp_path):
                           capture_output=True, text=True, check=True).stdout
     assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
     assert "python" not in dump.lower()
+
+
+def test_repeated_simulations_in_one_process(helicopter_fmu):
+    """fmpy.simulate_fmu extracts the FMU anew each time and deletes the folder afterwards;
+    the FMU's code must load from the new folder every time (in a fresh process)."""
+    script = ("from fmpy import simulate_fmu\n"
+              "for k in range(4):\n"
+              "    r = simulate_fmu(%r, stop_time=1.0, start_values={'q3': 10.0})\n"
+              "    assert abs(r['q3'][-1] - (10 - 9.81 / 2)) < 1e-9\n"
+              "print('ok')\n" % str(helicopter_fmu))
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr

@@ -9,7 +9,7 @@ import pytest
 
 from helifmu.codegen import Equations, rhs_function
 from helifmu.integrator import DormandPrince, IntegrationError, step_function
-from helifmu.model import Coefficients, bound_equations
+from helifmu.model import bound_equations
 
 # Dormand & Prince (1980), as printed in Hairer, Nørsett & Wanner, Table II.5.2.
 C = [0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1, 1]
@@ -34,7 +34,7 @@ def textbook_step(rhs, y, f, h, rtol, atol):
 
 def test_generated_helicopter_step_equals_textbook_step():
     rng = random.Random(4)
-    eq = bound_equations(Coefficients.from_parameters())
+    eq = bound_equations()
     rhs, step = rhs_function(eq), step_function(eq)
     for _ in range(20):
         y = [rng.uniform(-1, 1) for _ in range(12)]

@@ -14,7 +14,7 @@ import re
 from dataclasses import dataclass
 
 _NAME = re.compile(r"\b[A-Za-z_]\w*\b")
-FUNCTIONS = {"sin": math.sin, "cos": math.cos, "sqrt": math.sqrt}
+FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt}
 
 
 @dataclass(frozen=True)
@@ -28,11 +28,14 @@ class Equations:
     code : tuple of (str, str)
         ``(target, expression)`` in evaluation order; targets ``d_<state>`` are the
         derivatives, others are temporaries.
+    constants : tuple of (str, str)
+        Assignments that depend on parameters only, evaluated once by :meth:`bind`.
     """
 
     states: tuple[str, ...]
     inputs: tuple[str, ...]
     code: tuple[tuple[str, str], ...]
+    constants: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self):
         targets = {t for t, _ in self.code}
@@ -44,14 +47,25 @@ class Equations:
         """Names that the expressions read."""
         return {n for _, e in self.code for n in _NAME.findall(e)}
 
-    def bind(self, constants: dict[str, float]) -> "Equations":
-        """The same equations with *constants* replaced by float literals."""
+    def bind(self, parameters: dict[str, float]) -> "Equations":
+        """The same equations for the given *parameters*: the :attr:`constants` (assignments
+        that depend on parameters only) are evaluated once, and every parameter or constant
+        in :attr:`code` becomes a float literal."""
+        values = dict(parameters)
+        namespace = dict(FUNCTIONS)
+        for target, expr in self.constants:
+            values[target] = float(eval(expr, namespace, dict(values)))  # generated, not input
+
         def literal(match):
             name = match.group(0)
-            return f"({constants[name]!r})" if name in constants else name
+            return f"({values[name]!r})" if name in values else name
 
         code = tuple((t, _NAME.sub(literal, e)) for t, e in self.code)
         return Equations(self.states, self.inputs, code)
+
+    def size(self) -> int:
+        """Characters of the code (constants included): the size of the generated model."""
+        return sum(len(t) + len(e) + 4 for t, e in (*self.constants, *self.code))
 
     def lines(self, indent: str = "    ", rename=None) -> list[str]:
         """The assignments as source lines; ``rename(target)`` may rename targets."""

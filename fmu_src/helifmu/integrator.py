@@ -88,7 +88,7 @@ def step_function(eq: Equations):
 
     coefficients = sorted({c for _, terms in _STAGES for c, _ in terms}
                           | {c for c, _ in _SOLUTION} | {c for c, _ in _ERROR})
-    src = ["def step(_y, _a, h, rtol, atol, _f, sin=sin, cos=cos, sqrt=sqrt):",  # fast locals
+    src = ["def step(_y, _a, h, rtol, atol, _f, sin=sin, cos=cos, tan=tan, sqrt=sqrt):",  # locals
            f"    {', '.join(eq.inputs)}, = _f",
            f"    {', '.join(f'_y{i}' for i in range(n))}, = _y",
            f"    {', '.join(f'_ka{i}' for i in range(n))}, = _a",

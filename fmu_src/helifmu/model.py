@@ -2,17 +2,19 @@
 
 Fuselage F plus constant-speed main rotor MR; equation numbers are the paper's:
 (6) centre of mass H_O, (14) kinematic differential equations, (30) coefficients,
-(34) dynamical differential equations. This module is the one place where they are written
-(:data:`EQUATIONS`, :class:`Coefficients`); every FMU variant is generated from it by
-:mod:`helifmu.codegen`. Plain float arithmetic, standard library only: it runs inside the FMU.
+(34) dynamical differential equations. The equations of motion are derived symbolically
+(:mod:`helifmu.derivation`, Kane's method as in the paper, and Newton–Euler) and generated
+into :mod:`helifmu.generated`; this module binds them to parameters and checks the
+parameters' rules with the coefficients (30). Standard library only: it runs inside the FMU.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from .codegen import Equations, rhs_function
-from .variables import DEFAULTS, HELICOPTER, INPUTS, PARAMETERS, STATES
+from .equations import load
+from .variables import DEFAULTS, HELICOPTER, PARAMETERS
 
 #: |cos q5| below this bound is treated as the body-123 singularity (pitch = +-90 deg).
 SINGULARITY_COS = 1e-6
@@ -92,36 +94,15 @@ class Coefficients:
         return c
 
 
-#: Eqs. (14) and (34), the one statement of the equations of motion that every FMU variant is
-#: built from (s_i = sin q_i, c_i = cos q_i). q7 is not a state here: by the constraint (15),
-#: q7' = u7 = omega_MR exactly. d_q4 and d_q6 divide by cos q5; callers check the singularity.
-EQUATIONS = Equations(
-    states=STATES,
-    inputs=INPUTS,
-    code=(
-        ("s4", "sin(q4)"), ("c4", "cos(q4)"),
-        ("s5", "sin(q5)"), ("c5", "cos(q5)"),
-        ("s6", "sin(q6)"), ("c6", "cos(q6)"),
-        ("d_q1", "u1"), ("d_q2", "u2"), ("d_q3", "u3"),                           # (14)
-        ("d_q4", "(c6 * u4 - s6 * u5) / c5"),
-        ("d_q5", "s6 * u4 + c6 * u5"),
-        ("d_q6", "u6 - s5 * d_q4"),
-        ("d_u1", "(f_MR3 * s5 - f_TR2 * c5 * s6) / m"),                            # (34)
-        ("d_u2", "(f_TR2 * (c4 * c6 - s4 * s5 * s6) - f_MR3 * s4 * c5) / m"),
-        ("d_u3", "(f_MR3 * c4 * c5 + f_TR2 * (s4 * c6 + c4 * s5 * s6) - m * g) / m"),
-        ("d_u4", "(t_MR1 + d_H * f_TR2 + (K456 * u6 + K45) * u5) / K4p4"),
-        ("d_u5", "(t_MR2 + t_TR2 + (K546 * u6 + K54) * u4) / K5p5"),
-        ("d_u6", "(t_MR3 + d_O_TRO1 * f_TR2 + K645 * u4 * u5) / K6p6"),
-    ),
-)
+def bound_equations(params: dict | None = None, derivation: str = "kane") -> Equations:
+    """The generated equations of *derivation* (:mod:`helifmu.equations`) for the parameters
+    *params* (missing ones take their defaults), checked by :class:`Coefficients` first."""
+    p = {**DEFAULTS, **(params or {})}
+    Coefficients.from_parameters(**p)
+    return load(derivation).bind(p)
 
 
-def bound_equations(c: Coefficients) -> Equations:
-    """:data:`EQUATIONS` with the coefficients *c* as literals."""
-    return EQUATIONS.bind(asdict(c))
-
-
-def make_rhs(c: Coefficients):
+def make_rhs(params: dict | None = None, derivation: str = "kane"):
     """Return ``rhs(x, f) -> dx/dt`` for ``x = [q1..q6, u1..u6]`` and
-    ``f = [f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2]``, with *c* folded in."""
-    return rhs_function(bound_equations(c))
+    ``f = [f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2]``, eqs. (14) and (34)."""
+    return rhs_function(bound_equations(params, derivation))

@@ -42,6 +42,8 @@ class HelicopterModel:
     ----------
     tolerance : float
         Relative (and absolute) tolerance of the integrator.
+    derivation : str
+        Which generated equations to run: ``kane`` (the paper's) or ``newton_euler``.
     **params
         Parameters named as in MODEL.md; missing ones take the defaults.
 
@@ -55,10 +57,10 @@ class HelicopterModel:
         Rotor angle relative to F.
     """
 
-    def __init__(self, tolerance: float = 1e-6, **params: float):
+    def __init__(self, tolerance: float = 1e-6, derivation: str = "kane", **params: float):
         self.params = {**DEFAULTS, **params}
         self.coefficients = Coefficients.from_parameters(**self.params)
-        equations = bound_equations(self.coefficients)
+        equations = bound_equations(self.params, derivation)
         self.rhs = rhs_function(equations)
         self._step = step_function(equations)
         self._inputs: list | None = None

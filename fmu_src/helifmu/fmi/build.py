@@ -34,9 +34,27 @@ import importlib.util
 import pathlib
 import sys
 
+
+def _resources():
+    # pythonfmu puts the instance's resources folder first on sys.path; this module may be a
+    # cached one from another extraction of the same FMU, so its __file__ is not used first.
+    for entry in sys.path:
+        try:
+            if (pathlib.Path(entry) / "slavemodule.txt").read_text().strip() == "{model}_{tag}":
+                return pathlib.Path(entry)
+        except OSError:
+            continue
+    return pathlib.Path(__file__).resolve().parent
+
+
 _NAME = "_helifmu_{tag}"
+_loaded = sys.modules.get(_NAME)
+if _loaded is not None and not pathlib.Path(_loaded.__path__[0]).is_dir():
+    # loaded from an extraction of this FMU that is gone: load it again from here
+    for _key in [k for k in sys.modules if k == _NAME or k.startswith(_NAME + ".")]:
+        del sys.modules[_key]
 if _NAME not in sys.modules:
-    _root = pathlib.Path(__file__).resolve().parent / "helifmu"
+    _root = _resources() / "helifmu"
     _spec = importlib.util.spec_from_file_location(
         _NAME, _root / "__init__.py", submodule_search_locations=[str(_root)])
     _module = importlib.util.module_from_spec(_spec)
@@ -149,7 +167,8 @@ def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path, data
         documentation_folder=doc, needsExecutionTool=False,
         canHandleVariableCommunicationStepSize=True,
         canGetAndSetFMUstate=True, canSerializeFMUstate=True))
-    sys.modules.pop(script.stem, None)
+    for key in [k for k in sys.modules if k == script.stem or k.startswith(f"_helifmu_{tag}")]:
+        del sys.modules[key]  # the builder imported them from the staging folder
     _install_shims(fmu, spec.model, shims)
     return fmu
 
@@ -184,6 +203,9 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None) -> list[Path]:
     """Build the FMUs called *names* (default: all) into *out_dir*, and the loop's SSP when
     all of its FMUs are there."""
     names = list(FMUS) if not names else names
+    from ..equations import DERIVATIONS_BUILT, load
+    for derivation in DERIVATIONS_BUILT:  # generated (or taken from the cache) before bundling
+        load(derivation)
     with tempfile.TemporaryDirectory(prefix="helifmu_build_") as tmp:
         work = Path(tmp)
         shims = compile_shims(work)

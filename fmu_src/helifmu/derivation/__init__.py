@@ -1,0 +1,1 @@
+"""Symbolic derivations of the equations of motion (build time only: needs sympy)."""
