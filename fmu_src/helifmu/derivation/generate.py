@@ -45,6 +45,8 @@ def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
         total = 0
         for rest, coeff in groups.items():
             coeff = sm.factor(sm.cancel(coeff))
+            if coeff == 0:      # terms that cancel (Newton–Euler: sum of m r about H_O is 0)
+                continue
             if coeff.is_number:
                 total += coeff * rest
                 continue

@@ -110,6 +110,13 @@ def derive() -> Derivation:
 
     qdot = kane.kindiffdict()
     M, forcing = kane.mass_matrix, kane.forcing
-    udot = [sm.simplify(forcing[i] / M[i, i]) for i in range(6)]
+    # The 6 x 6 block of M is diagonal (the tests show it). The rotor's inertia is written in
+    # MR, as in the paper; its angle q7 leaves the equations once sin^2 q7 + cos^2 q7 = 1.
+    def drop_q7(expr):
+        expr = sm.expand(expr).subs(sm.sin(q7) ** 2, 1 - sm.cos(q7) ** 2)
+        return sm.expand(expr)
+
+    udot = [drop_q7(forcing[i]) / sm.factor(sm.cancel(drop_q7(M[i, i]))) for i in range(6)]
+    assert not any(e.has(q7) for e in udot), "q7 must drop out of the equations of motion"
     return Derivation(s, N, F, MR, {"O": O, "F_O": F_O, "MR_O": MR_O, "TR_O": TR_O, "H_O": H_O},
                       kd_eqs, partials, Fr, Frstar, M, forcing, qdot, udot)
