@@ -89,7 +89,7 @@ def references_fmu(built):
     return built["References"]
 
 
-@pytest.mark.parametrize("model", ["Controller", "References"])
+@pytest.mark.parametrize("model", ["Controller", "References", "HelicopterNE"])
 def test_loop_fmus_validate_and_document_every_variable(built, model):
     from fmpy import read_model_description
     out = subprocess.run([str(__import__("pathlib").Path(__import__("sys").executable).with_name("fmpy")),

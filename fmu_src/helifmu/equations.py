@@ -15,7 +15,7 @@ from .codegen import Equations
 
 DERIVATIONS = ("kane", "newton_euler")
 #: The derivations whose generated modules the FMUs bundle.
-DERIVATIONS_BUILT = ("kane",)
+DERIVATIONS_BUILT = ("kane", "newton_euler")
 _HERE = Path(__file__).resolve().parent
 _SOURCES = {
     "kane": ("derivation/kane.py", "derivation/generate.py", "codegen.py", "variables.py"),

@@ -45,6 +45,7 @@ class Result:
     time: np.ndarray
     values: dict[str, np.ndarray]
     wall_time: float
+    step_times: dict[str, float] | None = None   # wall time in each component's doStep
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -189,20 +190,26 @@ class Master:
         times = start + h * np.arange(n_steps + 1)
         bar = _Progress(n_steps) if progress else None
         jacobi_started = self.initial_exchange
+        clock = _time.perf_counter
+        spent = [0.0] * len(comps)
         for k in range(n_steps):
             t = start + k * h
             if gauss_seidel:
-                for c in comps:
+                for i, c in enumerate(comps):
                     self._transfer(c, comps)
+                    t0 = clock()
                     c.slave.doStep(t, h)
+                    spent[i] += clock() - t0
                     c.read_outputs()
             else:
                 if jacobi_started:
                     for c in comps:
                         self._transfer(c, comps)
                 jacobi_started = True
-                for c in comps:
+                for i, c in enumerate(comps):
+                    t0 = clock()
                     c.slave.doStep(t, h)
+                    spent[i] += clock() - t0
                 for c in comps:
                     c.read_outputs()
             rows[k + 1] = [v for c in comps for v in c.values]
@@ -211,7 +218,7 @@ class Master:
         if bar:
             bar.close()
         return Result(times, {n: rows[:, i] for i, n in enumerate(names)},
-                      _time.perf_counter() - t_wall)
+                      _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)})
 
 
 class _Progress:

@@ -99,7 +99,8 @@ def derive() -> Derivation:
     else:  # pragma: no cover - this model decouples; kept for models that do not
         rot = list(A.LUsolve(b))
     udot = [translational[x] for x in ud[:3]] + rot
-    solution = udot + [reactions[x].subs(translational) for x in (*R, *T)]
+    accelerations = dict(zip(ud, udot))
+    solution = udot + [reactions[x].subs(accelerations) for x in (*R, *T)]
     del a_H
 
     # (14), from the definition of u4..u6 (12): solve for q4'..q6'

@@ -84,6 +84,7 @@ class FmuSpec:
 
 FMUS = {
     "Helicopter": FmuSpec("Helicopter", "slave", "HelicopterSlave"),
+    "HelicopterNE": FmuSpec("HelicopterNE", "slave", "HelicopterNESlave"),
     "Controller": FmuSpec("Controller", "loop_slaves", "ControllerSlave"),
     "References": FmuSpec("References", "loop_slaves", "ReferencesSlave",
                           (("references", "references.csv"),)),
@@ -190,12 +191,15 @@ def loop_parameter_sets() -> dict[str, dict[str, float]]:
     return sets
 
 
-def build_loop_ssp(out_dir: Path) -> Path:
-    """``HelicopterLoop.ssp``: the three FMUs of *out_dir*, connected by name."""
+def build_loop_ssp(out_dir: Path, plant: str = "Helicopter") -> Path:
+    """``HelicopterLoop.ssp`` (or ``HelicopterLoopNE.ssp`` with the Newton–Euler plant): the
+    three FMUs of *out_dir*, connected by name; the plant's component is always named
+    ``Helicopter``."""
     from ..ssp import write_ssp
 
-    return write_ssp(Path(out_dir) / "HelicopterLoop.ssp", "HelicopterLoop",
-                     {n: Path(out_dir) / f"{n}.fmu" for n in LOOP}, loop_parameter_sets(),
+    fmus = {n: Path(out_dir) / f"{plant if n == 'Helicopter' else n}.fmu" for n in LOOP}
+    name = "HelicopterLoop" + plant[len("Helicopter"):]
+    return write_ssp(Path(out_dir) / f"{name}.ssp", name, fmus, loop_parameter_sets(),
                      default_set="nominal", stop_time=60.0, step_size=0.01)
 
 
@@ -210,8 +214,9 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None) -> list[Path]:
         work = Path(tmp)
         shims = compile_shims(work)
         built = [build(FMUS[n], Path(out_dir), shims, work, data) for n in names]
-    if all((Path(out_dir) / f"{n}.fmu").exists() for n in LOOP):
-        built.append(build_loop_ssp(out_dir))
+    for plant in ("Helicopter", "HelicopterNE"):
+        if all((Path(out_dir) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
+            built.append(build_loop_ssp(out_dir, plant))
     return built
 
 

@@ -77,7 +77,7 @@ def _pre(text: str) -> str:
 
 def sections_for(model: str):
     """The documentation sections of the FMU *model*."""
-    if model == "Helicopter":
+    if model in ("Helicopter", "HelicopterNE"):
         return HELICOPTER_SECTIONS
     from .. import controller
     from . import loop_slaves

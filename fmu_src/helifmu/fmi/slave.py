@@ -241,6 +241,8 @@ class HelicopterSlave(TableSlave):
     table = HELICOPTER
     description = ("Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and "
                    "constant-speed main rotor, Kane's method, eqs. (14) and (34)")
+    #: Which generated equations of motion the FMU runs (helifmu.equations).
+    derivation = "kane"
 
     _P = [HELICOPTER.vr(n) for n in HELICOPTER.names("parameter")]
     _X = [HELICOPTER.vr(n) for n in STATES]
@@ -261,7 +263,7 @@ class HelicopterSlave(TableSlave):
         v = self.values
         params = {HELICOPTER[vr].name: v[vr] for vr in self._P}
         try:
-            model = HelicopterModel(self.tolerance, **params)
+            model = HelicopterModel(self.tolerance, self.derivation, **params)
         except ParameterError as e:
             self.fail(str(e))
         return model
@@ -312,3 +314,11 @@ class HelicopterSlave(TableSlave):
     def _restore(self, snap):
         self.model = self._build()
         self.model.restore(snap)
+
+
+class HelicopterNESlave(HelicopterSlave):
+    """The same helicopter with the equations derived by Newton–Euler (same interface)."""
+
+    description = ("Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of "
+                   "motion derived by Newton-Euler (the paper's comparison, section 3.4)")
+    derivation = "newton_euler"

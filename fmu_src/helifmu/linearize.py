@@ -1,0 +1,102 @@
+"""Linearization about hover, from the Kane derivation: x' = A x + B f for control design.
+
+States x = [q1..q6, u1..u6] and inputs f = [f_MR3, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2] as
+deviations from hover: all states 0 (level, yaw 0, at rest) and f_MR3 = (m_F + m_MR) g.
+A and B are the Jacobians of (14), (34) there, symbolic in the parameters (written to the
+JSON as expressions too) and evaluated for the parameters given.
+
+    helifmu-linearize [--set NAME VALUE ...] [-o linearization.json] [--mat linearization.mat]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .variables import DEFAULTS, INPUTS, PARAMETERS, STATES
+
+
+def symbolic():
+    """A and B about hover as sympy matrices in the parameters, and the operating point."""
+    import sympy as sm
+
+    from .derivation.generate import plain
+    from .derivation.kane import derive
+
+    d = derive()
+    t = sm.physics.mechanics.dynamicsymbols._t
+    rhs = [d.qdot[q.diff(t)] for q in d.s.q[:6]] + list(d.udot)
+    rhs = sm.Matrix([plain(e, d.s) for e in rhs])
+    x = sm.Matrix([sm.Symbol(n, real=True) for n in STATES])
+    f = sm.Matrix([d.s.f[n] for n in INPUTS])
+    p = d.s.p
+    hover = {**{s: 0 for s in x}, **{fi: 0 for fi in f}}
+    hover[d.s.f["f_MR3"]] = (p["m_F"] + p["m_MR"]) * p["g"]
+    A = rhs.jacobian(x).subs(hover).applyfunc(sm.simplify)
+    B = rhs.jacobian(f).subs(hover).applyfunc(sm.simplify)
+    return A, B, hover, p
+
+
+def linearize(**params: float) -> dict:
+    """Numbers for the parameters *params* (defaults for the others), with the expressions."""
+    import sympy as sm
+
+    values = {**DEFAULTS, **params}
+    unknown = set(params) - set(PARAMETERS)
+    if unknown:
+        raise ValueError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+    A, B, hover, p = symbolic()
+    sub = {p[n]: values[n] for n in PARAMETERS}
+
+    def numbers(M):
+        return [[float(M[i, j].subs(sub)) for j in range(M.shape[1])] for i in range(M.shape[0])]
+
+    return {
+        "description": "x' = A x + B f about hover; x and f are deviations from the operating point",
+        "states": list(STATES),
+        "inputs": list(INPUTS),
+        "operating_point": {"states": {n: 0.0 for n in STATES},
+                            "inputs": {n: (float(((p["m_F"] + p["m_MR"]) * p["g"]).subs(sub))
+                                           if n == "f_MR3" else 0.0) for n in INPUTS}},
+        "parameters": values,
+        "A": numbers(A),
+        "B": numbers(B),
+        "A_symbolic": [[sm.sstr(A[i, j]) for j in range(A.shape[1])] for i in range(A.shape[0])],
+        "B_symbolic": [[sm.sstr(B[i, j]) for j in range(B.shape[1])] for i in range(B.shape[0])],
+    }
+
+
+def write(result: dict, json_path: Path | None, mat_path: Path | None) -> None:
+    if json_path:
+        Path(json_path).write_text(json.dumps(result, indent=1))
+    if mat_path:
+        import numpy as np
+        from scipy.io import savemat
+
+        savemat(mat_path, {"A": np.array(result["A"]), "B": np.array(result["B"]),
+                           "states": np.array(result["states"], dtype=object),
+                           "inputs": np.array(result["inputs"], dtype=object),
+                           "f0": np.array([result["operating_point"]["inputs"][n] for n in INPUTS])})
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="helifmu-linearize", description=__doc__.splitlines()[0])
+    ap.add_argument("--set", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                    help="a parameter of the Helicopter, e.g. --set m_F 8.0")
+    ap.add_argument("-o", "--output", type=Path, default=Path("linearization.json"), help="JSON file")
+    ap.add_argument("--mat", type=Path, help="also write a MATLAB .mat file with A, B")
+    args = ap.parse_args(argv)
+    try:
+        params = {name: float(value) for name, value in args.set}
+        result = linearize(**params)
+    except ValueError as e:
+        ap.error(str(e))
+    write(result, args.output, args.mat)
+    print(f"A (12 x 12) and B (12 x 6) about hover written to {args.output}"
+          + (f" and {args.mat}" if args.mat else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

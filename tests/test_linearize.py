@@ -1,0 +1,63 @@
+"""A and B about hover from the derivation against finite differences of the Helicopter FMU."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.io import loadmat
+
+from helifmu.linearize import linearize, main
+from helifmu.variables import INPUTS, STATES
+
+PARAMS = dict(m_F=6.5, I_MR11=0.07, d_O_FO3=-0.03, omega_MR=150.0)
+
+
+@pytest.fixture(scope="module")
+def lin():
+    return linearize(**PARAMS)
+
+
+def _difference(inst, x0, f, h):
+    inst.slave.reset()
+    inst.init(tolerance=1e-13, **PARAMS, **dict(zip(STATES, x0)), **dict(zip(INPUTS, f)))
+    inst.step(h)
+    return (np.array(inst.get(*STATES)) - np.asarray(x0)) / h
+
+
+def _derivative(inst, x0, f, h=1e-5):
+    """x'(0) through the FMU, from x0 with the inputs f held: (x(h) - x0) / h, with the
+    O(h) error removed by Richardson extrapolation from steps h and 2 h."""
+    return 2 * _difference(inst, x0, f, h) - _difference(inst, x0, f, 2 * h)
+
+
+def test_a_and_b_match_finite_differences_of_the_fmu(instance, lin):
+    heli = instance()
+    x0 = np.zeros(12)
+    f0 = np.array([lin["operating_point"]["inputs"][n] for n in INPUTS])
+    assert f0[0] == pytest.approx((6.5 + 0.6) * 9.81)
+    eps, delta = 1e-4, 1e-3
+    A = np.column_stack([(_derivative(heli, x0 + eps * e, f0) - _derivative(heli, x0 - eps * e, f0)) / (2 * eps)
+                         for e in np.eye(12)])
+    B = np.column_stack([(_derivative(heli, x0, f0 + delta * e) - _derivative(heli, x0, f0 - delta * e)) / (2 * delta)
+                         for e in np.eye(6)])
+    np.testing.assert_allclose(lin["A"], A, rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(lin["B"], B, rtol=1e-4, atol=1e-6)
+    assert abs(lin["A"][9][10]) > 10      # the gyroscopic coupling is there, K45 / K4p4
+
+
+def test_command_writes_json_and_mat(tmp_path):
+    out, mat = tmp_path / "lin.json", tmp_path / "lin.mat"
+    assert main(["--set", "m_F", "6.5", "-o", str(out), "--mat", str(mat)]) == 0
+    data = json.loads(out.read_text())
+    assert data["states"] == list(STATES) and data["inputs"] == list(INPUTS)
+    assert data["parameters"]["m_F"] == 6.5
+    assert "omega_MR" in data["A_symbolic"][9][10]
+    m = loadmat(mat)
+    np.testing.assert_allclose(m["A"], data["A"])
+    np.testing.assert_allclose(m["B"], data["B"])
+
+
+def test_unknown_parameter_is_refused():
+    with pytest.raises(ValueError, match="unknown parameter"):
+        linearize(mass=1.0)
