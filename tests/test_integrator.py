@@ -41,6 +41,7 @@ def test_generated_helicopter_step_equals_textbook_step():
         f = [rng.uniform(60, 100)] + [rng.uniform(-1, 1) for _ in range(5)]
         h = rng.uniform(1e-4, 0.02)
         z, l, err = step(y, rhs(y, f), h, 1e-6, 1e-6, f)
+        assert (z, l, err) == step.scaled_step(y, rhs(y, f), step.scaled(h), 1e-6, 1e-6, f)
         z_ref, l_ref, err_ref = textbook_step(rhs, y, f, h, 1e-6, 1e-6)
         np.testing.assert_allclose(z, z_ref, rtol=1e-13, atol=1e-15)
         np.testing.assert_allclose(l, l_ref, rtol=1e-11, atol=1e-13)

@@ -73,11 +73,16 @@ class Equations:
         return [f"{indent}{rename(t)} = {e}" for t, e in self.code]
 
 
-def compile_function(source: str, name: str):
-    """Execute generated *source* (never outside input) and return the function *name*."""
+def compile_namespace(source: str) -> dict:
+    """Execute generated *source* (never outside input); return its namespace."""
     namespace = dict(FUNCTIONS)
-    exec(compile(source, f"<generated {name}>", "exec"), namespace)
-    return namespace[name]
+    exec(compile(source, "<generated>", "exec"), namespace)
+    return namespace
+
+
+def compile_function(source: str, name: str):
+    """Execute generated *source* and return the function *name*."""
+    return compile_namespace(source)[name]
 
 
 def rhs_function(eq: Equations):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import re
 
-from .codegen import Equations, compile_function
+from .codegen import Equations, compile_namespace
 
 # Butcher tableau of DOPRI5.
 A21 = 1 / 5
@@ -51,7 +51,9 @@ def _second_order_weights():
     beta = {m: sum(B[j] * A.get((j, m), 0.0) for j in B) for m in stages}
     eps = {m: sum(E[j] * A.get((j, m), 0.0) for j in E if j != "l") + E["l"] * B.get(m, 0.0)
            for m in stages}
-    return ({m: w for m, w in beta.items() if w}, {m: w for m, w in eps.items() if w})
+    # (exact zeros come out of the float tableau as about 1e-16)
+    return ({m: w for m, w in beta.items() if abs(w) > 1e-12},
+            {m: w for m, w in eps.items() if abs(w) > 1e-12})
 
 
 def step_function(eq: Equations):
@@ -88,22 +90,24 @@ def step_function(eq: Equations):
 
     coefficients = sorted({c for _, terms in _STAGES for c, _ in terms}
                           | {c for c, _ in _SOLUTION} | {c for c, _ in _ERROR})
-    src = ["def step(_y, _a, h, rtol, atol, _f, sin=sin, cos=cos, tan=tan, sqrt=sqrt):",  # locals
-           f"    {', '.join(eq.inputs)}, = _f",
-           f"    {', '.join(f'_y{i}' for i in range(n))}, = _y",
-           f"    {', '.join(f'_ka{i}' for i in range(n))}, = _a",
-           *[f"    _h{c} = h * {globals()[c]!r}" for c in coefficients]]
+    # The tableau times h (and h^2 for the copy states): computed once per step size by
+    # scaled(h) and cached by the integrator, since the step size repeats.
+    scaled = [("_hh", "h")] + [(f"_h{c}", f"h * {globals()[c]!r}") for c in coefficients]
     if copies:
-        src += ["    _h2 = h * h",
-                *[f"    _beta{m} = _h2 * {w!r}" for m, w in beta.items()],
-                *[f"    _eps{m} = _h2 * {w!r}" for m, w in eps.items()]]
+        scaled += [(f"_beta{m}", f"h * h * {w!r}") for m, w in beta.items()]
+        scaled += [(f"_eps{m}", f"h * h * {w!r}") for m, w in eps.items()]
+    names = ", ".join(name for name, _ in scaled)
+    head = [f"    {', '.join(eq.inputs)}, = _f",
+            f"    {', '.join(f'_y{i}' for i in range(n))}, = _y",
+            f"    {', '.join(f'_ka{i}' for i in range(n))}, = _a"]
+    src = []
     for letter, terms in _STAGES:
         src += [f"    {s} = _y{i} + {combo(terms, i)}" for i, s in enumerate(states) if s in read]
         src += stage(letter)
     for i in range(n):
         if i in copies:
             v = copies[i]
-            src.append(f"    _z{i} = _y{i} + h * _y{v} + {weighted(beta, v, 'beta')}")
+            src.append(f"    _z{i} = _y{i} + _hh * _y{v} + {weighted(beta, v, 'beta')}")
         else:
             src.append(f"    _z{i} = _y{i} + {combo(_SOLUTION, i)}")
     src += [f"    {s} = _z{i}" for i, s in enumerate(states) if s in read]
@@ -117,7 +121,20 @@ def step_function(eq: Equations):
     src.append("    _err = sqrt((" + " + ".join(f"_w{i} * _w{i}" for i in range(n)) + f") / {n})")
     src.append(f"    return [{', '.join(f'_z{i}' for i in range(n))}], "
                f"[{', '.join(f'_kl{i}' for i in range(n))}], _err")
-    return compile_function("\n".join(src), "step")
+    # Two entries to the same body: step(.., h, ..) multiplies the tableau by h itself;
+    # step.scaled_step(.., step.scaled(h), ..) takes the products computed once for a step
+    # size that repeats (the integrator keeps them).
+    args = "rtol, atol, _f, sin=sin, cos=cos, tan=tan, sqrt=sqrt"   # builtins as fast locals
+    source = "\n".join([
+        "def scaled(h):", f"    return ({', '.join(expr for _, expr in scaled)},)", "",
+        f"def step(_y, _a, h, {args}):", *head, *[f"    {name} = {expr}" for name, expr in scaled],
+        *src, "",
+        f"def scaled_step(_y, _a, _hc, {args}):", *head, f"    {names}, = _hc", *src])
+    namespace = compile_namespace(source)
+    step = namespace["step"]
+    step.scaled = namespace["scaled"]
+    step.scaled_step = namespace["scaled_step"]
+    return step
 
 
 class IntegrationError(RuntimeError):
@@ -151,6 +168,7 @@ class DormandPrince:
         self.max_steps = max_steps
         self.h: float | None = None
         self.k_last: list | None = None
+        self._step = self._h_seen = self._h_scaled = self._scaled = None
         self.n_accepted = 0
         self.n_rejected = 0
 
@@ -214,13 +232,22 @@ class DormandPrince:
                 raise IntegrationError(f"right-hand side failed at t = {t0!r}: {e}") from None
         h = self.h if self.h is not None else self._initial_step(rhs, f, y, k1, span)
         fac_max = FAC_MAX
-        rtol, atol = self.rtol, self.atol
+        rtol, atol, scaled_step = self.rtol, self.atol, step.scaled_step
+        if self._step is not step:  # products of another step function are not ours
+            self._step, self._h_seen, self._h_scaled, self._scaled = step, None, None, None
         for _ in range(self.max_steps):
             remaining = t1 - t
             last = h >= remaining * (1.0 - 1e-12)
             h_step = remaining if last else h
             try:
-                y_new, k7, err = step(y, k1, h_step, rtol, atol, f)
+                if h_step == self._h_scaled:       # a step size that repeats: products kept
+                    y_new, k7, err = scaled_step(y, k1, self._scaled, rtol, atol, f)
+                elif h_step == self._h_seen:
+                    self._h_scaled, self._scaled = h_step, step.scaled(h_step)
+                    y_new, k7, err = scaled_step(y, k1, self._scaled, rtol, atol, f)
+                else:
+                    self._h_seen = h_step
+                    y_new, k7, err = step(y, k1, h_step, rtol, atol, f)
             except (ArithmeticError, ValueError):
                 err = math.inf
             if err <= 1.0:  # accept (a NaN error compares False and is rejected)

@@ -38,6 +38,9 @@ def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
     dynamic = []
     for name in STATES:
         expr = derivatives[name]
+        if not expr.free_symbols & params:      # the kinematics: kept in their simplified form
+            dynamic.append(expr)
+            continue
         groups: dict[sm.Expr, sm.Expr] = {}
         for term in sm.Add.make_args(sm.expand(expr)):
             coeff, rest = term.as_independent(*(term.free_symbols - params), as_Add=False)
@@ -53,12 +56,31 @@ def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
             if coeff not in constants:
                 constants[coeff] = sm.Symbol(f"k{len(constants)}")
             total += constants[coeff] * rest
-        dynamic.append(total)
+        dynamic.append(sm.factor_terms(total))   # common factors out: fewer products
     temporaries, reduced = sm.cse(dynamic, symbols=sm.numbered_symbols("w"), order="none")
-    code = [(str(t), _PRINTER.doprint(e)) for t, e in temporaries]
-    code += [(f"d_{n}", _PRINTER.doprint(e)) for n, e in zip(STATES, reduced)]
+    code = _inline_single_use([(str(t), e) for t, e in temporaries]
+                              + [(f"d_{n}", e) for n, e in zip(STATES, reduced)])
     consts = [(str(k), _PRINTER.doprint(c)) for c, k in constants.items()]
     return Equations(states=STATES, inputs=INPUTS, code=tuple(code), constants=tuple(consts))
+
+
+def _inline_single_use(assignments):
+    """Put temporaries that are used once back into the expression that uses them (fewer
+    assignments make faster Python), then print."""
+    assignments = list(assignments)
+    while True:
+        uses = {}
+        for _, e in assignments:
+            for sym in e.free_symbols:
+                uses[sym] = uses.get(sym, 0) + 1
+        single = next((i for i, (t, e) in enumerate(assignments)
+                       if t.startswith("w") and uses.get(sm.Symbol(t), 0) == 1), None)
+        if single is None:
+            break
+        target, expr = assignments.pop(single)
+        sym = sm.Symbol(target)
+        assignments = [(t, e.xreplace({sym: expr})) for t, e in assignments]
+    return [(t, _PRINTER.doprint(e)) for t, e in assignments]
 
 
 def module_source(eq: Equations, name: str, source_hash: str, derivation_seconds: float) -> str:
@@ -96,7 +118,9 @@ def derive_equations(name: str) -> tuple[Equations, float]:
         raise ValueError(f"unknown derivation {name!r}")
     seconds = time.process_time() - t0
     derivatives = {n: plain(e, s) for n, e in zip(STATES, [*qdot, *udot])}
-    derivatives = {n: sm.trigsimp(e) if n.startswith("q") else e for n, e in derivatives.items()}
+    # the kinematics (14) in sin and cos only, which the dynamics compute anyway
+    derivatives = {n: sm.trigsimp(e).replace(sm.tan, lambda a: sm.sin(a) / sm.cos(a))
+                   if n.startswith("q") else e for n, e in derivatives.items()}
     return to_equations(derivatives), seconds
 
 
