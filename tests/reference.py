@@ -102,3 +102,38 @@ class NewtonEuler:
 def angle_difference(a, b):
     """a - b wrapped to (-pi, pi]."""
     return (np.asarray(a) - np.asarray(b) + np.pi) % (2 * np.pi) - np.pi
+
+
+#: The scenario of models/Helicopter_ref.csv: constant inputs, a tumbling start.
+REFERENCE_START = {"q1": 0.5, "q2": -0.5, "q3": 1.0, "q4": 0.1, "q5": -0.1, "q6": 0.2,
+                   "u1": 0.2, "u2": 0.1, "u3": -0.1, "u4": 0.3, "u5": -0.2, "u6": 0.4}
+REFERENCE_INPUTS = {"f_MR3": 82.0, "t_MR1": 0.05, "t_MR2": -0.04, "t_MR3": 0.02, "f_TR2": 1.5, "t_TR2": 0.01}
+
+
+def write_reference(path, stop_time=5.0, dt=0.01):
+    """The reference result shipped beside the models: this independent model, integrated at
+    1e-13, on the scenario above (default parameters)."""
+    from helifmu.variables import INPUTS, STATES
+
+    q0 = [REFERENCE_START[n] for n in STATES[:6]]
+    u0 = [REFERENCE_START[n] for n in STATES[6:]]
+    n = int(round(stop_time / dt))
+    x = NewtonEuler().simulate(q0, u0, [[REFERENCE_INPUTS[i] for i in INPUTS]] * n, dt)
+    x[:, 3] = np.unwrap(x[:, 3])   # roll and yaw continuous, as the FMU integrates them
+    x[:, 5] = np.unwrap(x[:, 5])
+    t = np.arange(n + 1) * dt
+    header = ("# Helicopter reference result: independent Newton-Euler rotation-matrix model (tests/reference.py), "
+              "scipy DOP853 at 1e-13; default parameters; start values "
+              + " ".join(f"{k}={v}" for k, v in REFERENCE_START.items()) + "; constant inputs "
+              + " ".join(f"{k}={v}" for k, v in REFERENCE_INPUTS.items()) + "\ntime," + ",".join(STATES))
+    np.savetxt(path, np.column_stack([t, x]), delimiter=",", header=header, comments="", fmt="%.12g")
+    inputs = str(path).replace("_ref.csv", "_ref_in.csv")     # for fmpy simulate --input-file
+    with open(inputs, "w") as fh:
+        fh.write("time," + ",".join(REFERENCE_INPUTS) + "\n")
+        for t_ in (0.0, stop_time):
+            fh.write(f"{t_}," + ",".join(repr(v) for v in REFERENCE_INPUTS.values()) + "\n")
+
+
+if __name__ == "__main__":
+    import sys
+    write_reference(sys.argv[1] if len(sys.argv) > 1 else "models/Helicopter_ref.csv")

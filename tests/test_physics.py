@@ -146,3 +146,20 @@ def test_agrees_with_newton_euler_rotation_matrix_model(instance, seed):
     assert err.max() < 2e-7, f"max deviation {err.max():.3g} in state {STATES[err.max(0).argmax()]}"
     # The case is not trivial: attitude and rates moved well away from the start.
     assert np.ptp(ref[:, 9:12], axis=0).max() > 0.2
+
+
+@pytest.mark.parametrize("model", ["Helicopter", "HelicopterNE"])
+def test_reproduces_the_reference_result_shipped_in_models(built, model):
+    """models/Helicopter_ref.csv (the independent model at 1e-13, see tests/reference.py):
+    what an importer should get with the scenario in its header."""
+    from pathlib import Path
+    from reference import REFERENCE_INPUTS, REFERENCE_START
+
+    ref_path = Path(__file__).resolve().parents[1] / "models" / "Helicopter_ref.csv"
+    ref = np.genfromtxt(ref_path, delimiter=",", names=True, skip_header=1)
+    names = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]
+    inputs = np.array([(0.0, *REFERENCE_INPUTS.values()), (5.0, *REFERENCE_INPUTS.values())], dtype=names)
+    res = simulate_fmu(built[model], stop_time=5.0, output_interval=0.01, start_values=REFERENCE_START,
+                       input=inputs, relative_tolerance=1e-10)
+    for name in STATES:
+        np.testing.assert_allclose(res[name], ref[name], rtol=0, atol=2e-7, err_msg=name)
