@@ -85,7 +85,6 @@ def derive() -> Derivation:
     unknowns = [*ud, *R, *T]
 
     # Elimination. Both Newton equations added: R cancels, m a_H = the external forces.
-    a_H = u1.diff(t) * N.x + u2.diff(t) * N.y + u3.diff(t) * N.z
     total = (newton_MR + newton_F).express(N)
     translational = sm.solve([sm.expand(total.dot(e)) for e in (N.x, N.y, N.z)], ud[:3], dict=True)[0]
     # The rotor's equations give R and T; into the fuselage's Euler equation, with a_H known.
@@ -101,7 +100,6 @@ def derive() -> Derivation:
     udot = [translational[x] for x in ud[:3]] + rot
     accelerations = dict(zip(ud, udot))
     solution = udot + [reactions[x].subs(accelerations) for x in (*R, *T)]
-    del a_H
 
     # (14), from the definition of u4..u6 (12): solve for q4'..q6'
     qd = [x.diff(t) for x in s.q[3:6]]

@@ -152,9 +152,9 @@ def build(spec: FmuSpec, out_dir: Path, shims: dict[str, Path], work: Path, data
     for option, name in spec.data:
         shutil.copy(data[option], stage / name)
         extra.append(stage / name)
-    if spec.model == "References":
-        from .loop_slaves import read_references
-        read_references(stage / "references.csv")  # a bad file fails the build, not the FMU
+    check = getattr(slave_cls, "check_resources", None)
+    if check:
+        check(stage)  # a bad data file fails the build, not the FMU
     tag = source_tag()
     script = stage / f"{spec.model}_{tag}.py"
     script.write_text(STUB.format(tag=tag, model=spec.model, module=spec.module, slave=spec.slave,

@@ -108,6 +108,11 @@ class ReferencesSlave(TableSlave):
     table = REFERENCES
     description = "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file"
 
+    @staticmethod
+    def check_resources(folder):
+        """Raise ValueError if the reference file in *folder* (the build's) is not valid."""
+        read_references(Path(folder) / REFERENCE_FILE)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.times, self.rows = read_references(Path(self.resources) / REFERENCE_FILE)
