@@ -70,6 +70,28 @@ def time_scipy(start: dict, steps: int, tol: float) -> float:
     return (time.perf_counter() - t0) / steps
 
 
+def c_host_ns(fmu: Path, steps: int = 200_000) -> float:
+    """Nanoseconds per 0.01 s doStep of *fmu* in the small C host, hover, default tolerance."""
+    import subprocess
+    import tempfile
+
+    repo = Path(__file__).resolve().parents[1]
+    import fmpy
+    headers = Path(fmpy.__file__).parent / "c-code"
+    with tempfile.TemporaryDirectory() as tmp:
+        host = Path(tmp) / "host"
+        subprocess.run(["cc", "-std=c99", "-O2", f"-I{headers}", str(repo / "tests/c_host/fmu_host.c"),
+                        "-o", str(host), "-ldl"], check=True)
+        unzip = extract(str(fmu), unzipdir=str(Path(tmp) / "fmu"))
+        md = read_model_description(str(fmu))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        env = {"PATH": "/usr/bin:/bin", "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"]),
+               "VR_F_MR3": str(vr["f_MR3"]), "BENCH_STEPS": str(steps)}
+        out = subprocess.run([str(host), unzip, md.coSimulation.modelIdentifier, md.guid], env=env,
+                             capture_output=True, text=True, check=True).stdout
+    return float(out.split("ns_per_step")[1].split()[0])
+
+
 def main(argv=None) -> int:
     repo = Path(__file__).resolve().parents[1]
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -89,6 +111,17 @@ def main(argv=None) -> int:
         ref = statistics.median(time_scipy(start, args.steps, tol) for _ in range(args.repeat))
         print(f"| {name} | {fmu * 1e6:.1f} µs | {ref * 1e6:.1f} µs | {fmu / ref:.3f} |")
     print("\ngoal: FMU / scipy at most 0.15")
+    native = args.fmu.parent / "native" / "Helicopter.fmu"
+    if native.exists():
+        print("\nNative (C99) Helicopter FMU, same tolerance:\n")
+        print("| scenario | native FMU through fmpy | pythonfmu FMU through fmpy | speed-up |")
+        print("|---|---:|---:|---:|")
+        for name, start in SCENARIOS.items():
+            c = statistics.median(time_fmu(native, start, args.steps * 10, tol) for _ in range(args.repeat))
+            py = statistics.median(time_fmu(args.fmu, start, args.steps, tol) for _ in range(args.repeat))
+            print(f"| {name} | {c * 1e6:.2f} µs | {py * 1e6:.1f} µs | {py / c:.0f}x |")
+        print(f"\nC host (tests/c_host/fmu_host.c, dlopen, no Python), hover: {c_host_ns(native):.0f} ns per step")
+
     return 0
 
 

@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 def built(tmp_path_factory) -> dict[str, Path]:
     """Every FMU of the project, built from this checkout."""
     out = tmp_path_factory.mktemp("models")
-    return {p.stem: p for p in build_all(out)}
+    return {("native/" if p.parent.name == "native" else "") + p.stem: p for p in build_all(out)}
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,9 @@
  * from q3 = 10 m for 1 s in 0.01 s steps, print "t q3 u3" at the end. Exit code 0 on success.
  * Usage: fmu_host UNZIPPED_FMU_DIR MODEL_IDENTIFIER GUID
  */
+#define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
+#include <time.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -68,6 +70,19 @@ int main(int argc, char **argv)
     if (fmi2GetReal(c, vrs, 2, out) != fmi2OK)
         return 6;
     printf("%.17g %.17g %.17g\n", t, out[0], out[1]);
+    if (getenv("BENCH_STEPS")) { /* benchmark: time per doStep of 0.01 s in hover */
+        long n = atol(getenv("BENCH_STEPS"));
+        fmi2ValueReference vr_f = (fmi2ValueReference)atoi(getenv("VR_F_MR3"));
+        fmi2Real hover = 8.2 * 9.81;
+        struct timespec a, b;
+        fmi2SetReal(c, &vr_f, 1, &hover);
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        for (long k = 0; k < n; k++, t += 0.01)
+            if (fmi2DoStep(c, t, 0.01, fmi2True) != fmi2OK)
+                return 7;
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        printf("ns_per_step %.1f\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n);
+    }
     /* a bad step size must come back as fmi2Error, not crash */
     fmi2Status bad = fmi2DoStep(c, t, -1.0, fmi2True);
     printf("bad step status %d\n", (int)bad);

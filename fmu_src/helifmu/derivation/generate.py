@@ -31,8 +31,9 @@ def plain(expr, s):
     return sm.sympify(expr).subs(sub)
 
 
-def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
-    """Equations for ``{state name: derivative}`` in plain symbols (see :func:`plain`)."""
+def assignments(derivatives: dict[str, sm.Expr]):
+    """Constants and code as sympy assignments for ``{state name: derivative}`` in plain
+    symbols (see :func:`plain`)."""
     params = {sm.Symbol(n, real=True) for n in PARAMETER_NAMES}
     constants: dict[sm.Expr, sm.Symbol] = {}
     dynamic = []
@@ -60,8 +61,23 @@ def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
     temporaries, reduced = sm.cse(dynamic, symbols=sm.numbered_symbols("w"), order="none")
     code = _inline_single_use([(str(t), e) for t, e in temporaries]
                               + [(f"d_{n}", e) for n, e in zip(STATES, reduced)])
-    consts = [(str(k), _PRINTER.doprint(c)) for c, k in constants.items()]
-    return Equations(states=STATES, inputs=INPUTS, code=tuple(code), constants=tuple(consts))
+    consts = [(str(k), c) for c, k in constants.items()]
+    return code, consts
+
+
+def to_equations(derivatives: dict[str, sm.Expr]) -> Equations:
+    """Python :class:`Equations` for ``{state name: derivative}``."""
+    code, consts = assignments(derivatives)
+    return Equations(states=STATES, inputs=INPUTS,
+                     code=tuple((t, _PRINTER.doprint(e)) for t, e in code),
+                     constants=tuple((t, _PRINTER.doprint(e)) for t, e in consts))
+
+
+def to_c(derivatives: dict[str, sm.Expr]) -> tuple[tuple, tuple]:
+    """The same assignments printed as C99 (sympy's C printer): (constants, code)."""
+    code, consts = assignments(derivatives)
+    return (tuple((t, sm.ccode(e, standard="c99")) for t, e in consts),
+            tuple((t, sm.ccode(e, standard="c99")) for t, e in code))
 
 
 def _inline_single_use(assignments):
@@ -80,10 +96,10 @@ def _inline_single_use(assignments):
         target, expr = assignments.pop(single)
         sym = sm.Symbol(target)
         assignments = [(t, e.xreplace({sym: expr})) for t, e in assignments]
-    return [(t, _PRINTER.doprint(e)) for t, e in assignments]
+    return assignments
 
 
-def module_source(eq: Equations, name: str, source_hash: str, derivation_seconds: float) -> str:
+def module_source(eq: Equations, c_code, name: str, source_hash: str, derivation_seconds: float) -> str:
     """The generated module: the Equations and where they came from."""
     def block(pairs):
         return "".join(f"        ({t!r}, {e!r}),\n" for t, e in pairs)
@@ -97,12 +113,16 @@ def module_source(eq: Equations, name: str, source_hash: str, derivation_seconds
             f"    states={tuple(eq.states)!r},\n"
             f"    inputs={tuple(eq.inputs)!r},\n"
             f"    constants=(\n{block(eq.constants)}    ),\n"
-            f"    code=(\n{block(eq.code)}    ),\n)\n")
+            f"    code=(\n{block(eq.code)}    ),\n)\n\n"
+            f"#: The same in C99, for the native FMU: (constants, code).\n"
+            f"C_CONSTANTS = (\n{block(c_code[0])})\n"
+            f"C_CODE = (\n{block(c_code[1])})\n"
+            f"C_CHECKS = (\n{block(c_code[2])})\n")
 
 
-def derive_equations(name: str) -> tuple[Equations, float]:
-    """Run the derivation *name* (``kane`` or ``newton_euler``); return the equations and the
-    CPU time of the derivation proper (without code generation)."""
+def derive_equations(name: str):
+    """Run the derivation *name* (``kane`` or ``newton_euler``); return the Python equations,
+    the C code and the CPU time of the derivation proper (without code generation)."""
     if name == "kane":
         from .kane import derive
         t0 = time.process_time()
@@ -121,13 +141,20 @@ def derive_equations(name: str) -> tuple[Equations, float]:
     # the kinematics (14) in sin and cos only, which the dynamics compute anyway
     derivatives = {n: sm.trigsimp(e).replace(sm.tan, lambda a: sm.sin(a) / sm.cos(a))
                    if n.startswith("q") else e for n, e in derivatives.items()}
-    return to_equations(derivatives), seconds
+    c_code = to_c(derivatives)
+    if name == "kane":  # the K's of (30), the mass matrix' diagonal: the native FMU checks them
+        checks = tuple((k, sm.ccode(sm.factor(sm.trigsimp(sm.cancel(plain(d.mass_matrix[i, i], s))))))
+                       for k, i in (("K4p4", 3), ("K5p5", 4), ("K6p6", 5)))
+        c_code = (*c_code, checks)
+    else:
+        c_code = (*c_code, ())
+    return to_equations(derivatives), c_code, seconds
 
 
 def write_module(name: str, path: Path, source_hash: str) -> Path:
-    eq, seconds = derive_equations(name)
+    eq, c_code, seconds = derive_equations(name)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(module_source(eq, name, source_hash, seconds))
+    tmp.write_text(module_source(eq, c_code, name, source_hash, seconds))
     tmp.replace(path)
     return path

@@ -214,6 +214,11 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None) -> list[Path]:
         work = Path(tmp)
         shims = compile_shims(work)
         built = [build(FMUS[n], Path(out_dir), shims, work, data) for n in names]
+    if "Helicopter" in names and sys.platform.startswith("linux"):
+        from ..native.generate import build_native_helicopter
+        with tempfile.TemporaryDirectory(prefix="helifmu_native_") as tmp:
+            compilers = {"win64": shutil.which("x86_64-w64-mingw32-gcc")}
+            built.append(build_native_helicopter(Path(out_dir) / "native", Path(tmp), FMI_HEADERS, compilers))
     for plant in ("Helicopter", "HelicopterNE"):
         if all((Path(out_dir) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
             built.append(build_loop_ssp(out_dir, plant))
