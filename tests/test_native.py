@@ -143,3 +143,63 @@ def test_fmpy_compile_rebuilds_it_from_sources(native_fmu, tmp_path):
     a, b = simulate_fmu(native_fmu, **kwargs), simulate_fmu(rebuilt, **kwargs)
     for name in STATES:
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def native_plant_loop(built, tmp_path_factory):
+    """The closed loop with the native Helicopter and the pythonfmu Controller and References."""
+    from helifmu.fmi.build import LOOP, loop_parameter_sets
+    from helifmu.ssp import write_ssp
+
+    fmus = {n: built["native/Helicopter"] if n == "Helicopter" else built[n] for n in LOOP}
+    return write_ssp(tmp_path_factory.mktemp("ssp") / "NativePlantLoop.ssp", "NativePlantLoop", fmus,
+                     loop_parameter_sets(), default_set="nominal", stop_time=60.0, step_size=0.01)
+
+
+def test_native_and_pythonfmu_agree_over_the_60_s_closed_loop(native_plant_loop, built):
+    from helifmu.master import Master
+
+    a = Master(built["HelicopterLoop"]).run()
+    b = Master(native_plant_loop).run()
+    for i in range(1, 7):
+        np.testing.assert_allclose(a[f"Helicopter.q{i}"], b[f"Helicopter.q{i}"], rtol=0, atol=1e-9)
+    assert np.ptp(b["Helicopter.q1"]) > 0.9      # the loop flew the scenario
+
+
+def test_native_fmu_in_ecospy(native_plant_loop):
+    """A master not built on fmpy (libecos, C++) runs the native FMU; it matches the
+    project's master in Jacobi ordering to round-off."""
+    from ecospy.EcosSimulation import EcosSimulation
+    from helifmu.master import Master
+
+    sim = EcosSimulation(step_size=0.01, ssp_path=str(native_plant_loop))
+    sim.init()
+    q = []
+    for _ in range(1000):
+        sim.step()
+        q.append(sim.get_real("Helicopter::q1"))
+    sim.terminate()
+    sim.free()
+    ours = Master(native_plant_loop, ordering="jacobi").run(10.0)
+    np.testing.assert_allclose(q, ours["Helicopter.q1"][1:], rtol=0, atol=1e-9)
+
+
+def test_native_fmu_in_the_ecos_program_without_python(native_fmu, tmp_path):
+    """ecospy's ``ecos simulate`` program, outside Python and with no preload."""
+    import ecospy
+
+    ecos = tmp_path / "ecos"
+    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)
+    ecos.chmod(0o755)
+    work = tmp_path / "run"
+    work.mkdir()
+    shutil.copy(native_fmu, work / "Helicopter.fmu")
+    r = subprocess.run([str(ecos), "simulate", "--path", "Helicopter.fmu", "--stepSize", "0.01", "--stopTime", "1"],
+                       cwd=work, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [line.split(",") for line in (work / "Helicopter.csv").read_text().strip().splitlines()]
+    header = [h.strip() for h in rows[0]]
+    last = dict(zip(header, (x.strip() for x in rows[-1])))
+    t = float(last["time"])
+    assert t > 0.9
+    assert float(last["instance::q3[REAL]"]) == pytest.approx(-9.81 * t * t / 2, abs=1e-5)   # free fall
