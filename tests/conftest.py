@@ -3,6 +3,7 @@ driver around fmpy's FMU2Slave that records the FMU's log messages."""
 from __future__ import annotations
 
 import shutil
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -13,9 +14,32 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackFreeMemoryT
                        fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE)
 from fmpy import calloc, free
 
-from helifmu.fmi.build import build_all
+from helifmu.fmi.build import FMI_HEADERS, build_all
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+class CHost:
+    """tests/c_host/fmu_host.c, compiled once: an FMI host in C without Python."""
+
+    def __init__(self, folder: Path):
+        self.exe = folder / "fmu_host"
+        subprocess.run(["cc", "-std=c99", "-O2", "-g", f"-I{FMI_HEADERS}",
+                        str(REPO / "tests" / "c_host" / "fmu_host.c"), "-o", str(self.exe), "-ldl"], check=True)
+
+    def run(self, fmu: Path, folder: Path, env: dict, prefix=(), timeout=60):
+        """Run the host on *fmu* (extracted into *folder*) with only *env* in the environment."""
+        unzip = extract(str(fmu), unzipdir=str(folder))
+        md = read_model_description(str(fmu))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        env = {"VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"]), **env}
+        return subprocess.run([*prefix, str(self.exe), unzip, md.coSimulation.modelIdentifier, md.guid],
+                              env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> CHost:
+    return CHost(tmp_path_factory.mktemp("c_host"))
 
 
 @pytest.fixture(scope="session")

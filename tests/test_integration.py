@@ -12,11 +12,9 @@ import sysconfig
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 
-from helifmu.fmi.build import FMI_HEADERS, build_all
 
-HERE = Path(__file__).resolve().parent
 FMPY = [str(Path(sys.executable).with_name("fmpy"))]  # the console script, as from the shell
 
 
@@ -66,21 +64,13 @@ def _libpython() -> str:
     return os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
 
 
-def test_c_host_without_python(helicopter_fmu, tmp_path):
+def test_c_host_without_python(helicopter_fmu, c_host, tmp_path):
     """A C program that does not link Python runs the FMU with libpython preloaded and
     PYTHONHOME set, from a bare environment (the README's commands)."""
-    host = tmp_path / "fmu_host"
-    subprocess.run(["cc", "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HERE / "c_host" / "fmu_host.c"),
-                    "-o", str(host), "-ldl"], check=True)
-    nm = subprocess.run(["nm", "-D", "--undefined-only", str(host)], capture_output=True, text=True)
+    nm = subprocess.run(["nm", "-D", "--undefined-only", str(c_host.exe)], capture_output=True, text=True)
     assert "Py" not in nm.stdout
-    unzip = extract(str(helicopter_fmu), unzipdir=str(tmp_path / "fmu"))
-    md = read_model_description(str(helicopter_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix,
-           "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"])}
-    r = subprocess.run([str(host), unzip, "Helicopter", md.guid], env=env, capture_output=True,
-                       text=True, timeout=60)
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix}
+    r = c_host.run(helicopter_fmu, tmp_path / "fmu", env)
     assert r.returncode == 0, r.stderr
     t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
     assert t == pytest.approx(1.0) and q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9)
@@ -89,25 +79,18 @@ def test_c_host_without_python(helicopter_fmu, tmp_path):
     assert "communicationStepSize" in r.stderr
     # Without the preload the pythonfmu library cannot resolve Python's symbols.
     env.pop("LD_PRELOAD")
-    r = subprocess.run([str(host), unzip, "Helicopter", md.guid], env=env, capture_output=True,
-                       text=True, timeout=60)
+    r = c_host.run(helicopter_fmu, tmp_path / "fmu2", env)
     assert r.returncode != 0 and "Py" in r.stderr
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
-def test_c_host_exits_without_memory_errors(helicopter_fmu, tmp_path):
+def test_c_host_exits_without_memory_errors(helicopter_fmu, c_host, tmp_path):
     """pythonfmu 0.7.0 frees its interpreter state twice at process exit; the shim's exit
     handler prevents it. valgrind finds no invalid access in the FMU's libraries."""
-    host = tmp_path / "fmu_host"
-    subprocess.run(["cc", "-std=c99", "-g", f"-I{FMI_HEADERS}", str(HERE / "c_host" / "fmu_host.c"),
-                    "-o", str(host), "-ldl"], check=True)
-    unzip = extract(str(helicopter_fmu), unzipdir=str(tmp_path / "fmu"))
-    md = read_model_description(str(helicopter_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix,
-           "PYTHONMALLOC": "malloc", "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"])}
-    r = subprocess.run(["valgrind", "--leak-check=no", "--num-callers=30", str(host), unzip,
-                        "Helicopter", md.guid], env=env, capture_output=True, text=True, timeout=300)
+           "PYTHONMALLOC": "malloc"}
+    r = c_host.run(helicopter_fmu, tmp_path / "fmu", env,
+                   prefix=["valgrind", "--leak-check=no", "--num-callers=30"], timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     records = re.split(r"\n==\d+== \n", r.stderr)  # valgrind separates its reports so
     bad = [rec for rec in records if "Invalid" in rec

@@ -3,7 +3,6 @@ error rules as the pythonfmu FMU; no Python on the host."""
 from __future__ import annotations
 
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -16,10 +15,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 from conftest import Instance
-from helifmu.fmi.build import FMI_HEADERS
 from helifmu.variables import STATES
 
-HERE = Path(__file__).resolve().parent
 FMPY = str(Path(sys.executable).with_name("fmpy"))
 START = dict(zip(STATES, [0.1, -0.2, 1.0, 0.1, -0.1, 0.3, 0.2, 0.0, -0.1, 0.3, -0.2, 0.4]))
 
@@ -111,16 +108,9 @@ def test_errors_and_state(native_fmu):
         d.close()
 
 
-def test_c_host_without_python(native_fmu, tmp_path):
+def test_c_host_without_python(native_fmu, c_host, tmp_path):
     """No LD_PRELOAD, no PYTHONHOME: a bare environment."""
-    host = tmp_path / "fmu_host"
-    subprocess.run(["cc", "-std=c99", "-O2", f"-I{FMI_HEADERS}", str(HERE / "c_host" / "fmu_host.c"),
-                    "-o", str(host), "-ldl"], check=True)
-    unzip = extract(str(native_fmu), unzipdir=str(tmp_path / "fmu"))
-    md = read_model_description(str(native_fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    r = subprocess.run([str(host), unzip, "Helicopter", md.guid], capture_output=True, text=True, timeout=60,
-                       env={"PATH": "/usr/bin:/bin", "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"])})
+    r = c_host.run(native_fmu, tmp_path / "fmu", {"PATH": "/usr/bin:/bin"})
     assert r.returncode == 0, r.stderr
     t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
     assert q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9) and u3 == pytest.approx(-9.81, abs=1e-9)
