@@ -1,5 +1,7 @@
 """Benchmark: wall time of the 60 s closed loop (Controller, Helicopter, References FMUs at
-a 0.01 s communication step) through the project's master, as a real-time factor.
+a 0.01 s communication step) as a real-time factor: the pythonfmu and the native loops
+through the project's master, and the native loop in ecospy's ``ecos simulate`` (C++, no
+Python).
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
@@ -7,12 +9,36 @@ from __future__ import annotations
 
 import argparse
 import platform
+import re
+import shutil
 import statistics
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
 from helifmu.master import ORDERINGS, Master  # noqa: E402
+
+
+def ecos_wall(ssp: Path, repeat: int) -> float | None:
+    """Median wall time of ``ecos simulate`` over the 60 s (its own report), no Python."""
+    try:
+        import ecospy
+    except ImportError:
+        return None
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        ecos = Path(tmp) / "ecos"
+        shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)
+        ecos.chmod(0o755)
+        shutil.copy(ssp, Path(tmp) / ssp.name)
+        for _ in range(repeat):
+            out = subprocess.run([str(ecos), "simulate", "--path", ssp.name, "--stepSize", "0.01", "--stopTime",
+                                  "60", "--noCsv"], cwd=tmp, env={"PATH": "/usr/bin:/bin"}, capture_output=True,
+                                 text=True, check=True).stdout
+            walls.append(float(re.findall(r"simulated 60\.000s in ([0-9.]+)s", out)[-1]))
+    return statistics.median(walls)
 
 
 def main(argv=None) -> int:
@@ -25,16 +51,21 @@ def main(argv=None) -> int:
         ap.error(f"{args.ssp} not found: run python build_fmu.py first")
     print(f"60 s closed loop, 6000 steps of 0.01 s, median of {args.repeat}; "
           f"{platform.machine()}, Python {platform.python_version()}\n")
-    print("| master ordering | wall time | per step | real-time factor |")
-    print("|---|---:|---:|---:|")
-    for ordering in ORDERINGS:
-        master = Master(args.ssp, ordering=ordering)
-        walls = []
-        for _ in range(args.repeat):
-            r = master.run(60.0)
-            walls.append(r.wall_time)
-        wall = statistics.median(walls)
-        print(f"| {ordering} | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs | {60.0 / wall:.0f}x |")
+    print("| FMUs | master, ordering | wall time | per step | real-time factor |")
+    print("|---|---|---:|---:|---:|")
+    native = args.ssp.parent / "native" / args.ssp.name
+    for kind, ssp in (("pythonfmu", args.ssp), ("native C99", native)):
+        if not ssp.exists():
+            continue
+        for ordering in ORDERINGS:
+            master = Master(ssp, ordering=ordering)
+            wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
+            print(f"| {kind} | helifmu-loop, {ordering} | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
+                  f"| {60.0 / wall:.0f}x |")
+    wall = ecos_wall(native, args.repeat) if native.exists() else None
+    if wall:
+        print(f"| native C99 | ecos simulate, jacobi | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
+              f"| {60.0 / wall:.0f}x |")
     print("\ngoal: at least 100x real time")
     return 0
 

@@ -35,17 +35,19 @@ SCENARIOS = {
 }
 
 
-def time_fmu(fmu: Path, start: dict, steps: int, tol: float) -> float:
+def time_fmu(fmu: Path, start: dict, steps: int, tol: float, inputs: dict = FORCES) -> float:
+    """Seconds per doStep of *fmu* through fmpy's FMU2Slave, *inputs* held."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzip = extract(str(fmu))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="Helicopter", instanceName="b")
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="b")
     s.instantiate()
     s.setupExperiment(tolerance=tol, startTime=0.0)
     s.setReal([vr[n] for n in start], list(start.values()))
     s.enterInitializationMode()
     s.exitInitializationMode()
-    s.setReal([vr[n] for n in FORCES], list(FORCES.values()))
+    s.setReal([vr[n] for n in inputs], list(inputs.values()))
     t = 0.0
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -70,8 +72,11 @@ def time_scipy(start: dict, steps: int, tol: float) -> float:
     return (time.perf_counter() - t0) / steps
 
 
-def c_host_ns(fmu: Path, steps: int = 200_000) -> float:
-    """Nanoseconds per 0.01 s doStep of *fmu* in the small C host, hover, default tolerance."""
+def c_host_ns(fmu: Path, steps: int = 200_000, python: bool = False) -> float:
+    """Nanoseconds per 0.01 s doStep of *fmu* in the small C host, hover, default tolerance;
+    *python*: a pythonfmu FMU (libpython preloaded, PYTHONHOME set)."""
+    import os
+    import sysconfig
     import subprocess
     import tempfile
 
@@ -87,6 +92,9 @@ def c_host_ns(fmu: Path, steps: int = 200_000) -> float:
         vr = {v.name: v.valueReference for v in md.modelVariables}
         env = {"PATH": "/usr/bin:/bin", "VR_Q3": str(vr["q3"]), "VR_U3": str(vr["u3"]),
                "VR_F_MR3": str(vr["f_MR3"]), "BENCH_STEPS": str(steps)}
+        if python:
+            env.update(LD_PRELOAD=os.path.join(sysconfig.get_config_var("LIBDIR"),
+                                               sysconfig.get_config_var("LDLIBRARY")), PYTHONHOME=sys.base_prefix)
         out = subprocess.run([str(host), unzip, md.coSimulation.modelIdentifier, md.guid], env=env,
                              capture_output=True, text=True, check=True).stdout
     return float(out.split("ns_per_step")[1].split()[0])
@@ -113,14 +121,24 @@ def main(argv=None) -> int:
     print("\ngoal: FMU / scipy at most 0.15")
     native = args.fmu.parent / "native" / "Helicopter.fmu"
     if native.exists():
-        print("\nNative (C99) Helicopter FMU, same tolerance:\n")
-        print("| scenario | native FMU through fmpy | pythonfmu FMU through fmpy | speed-up |")
+        print("\nNative (C99) Helicopter FMU against the pythonfmu FMU, same tolerance:\n")
+        print("| host, scenario | native FMU | pythonfmu FMU | speed-up |")
         print("|---|---:|---:|---:|")
         for name, start in SCENARIOS.items():
             c = statistics.median(time_fmu(native, start, args.steps * 10, tol) for _ in range(args.repeat))
             py = statistics.median(time_fmu(args.fmu, start, args.steps, tol) for _ in range(args.repeat))
-            print(f"| {name} | {c * 1e6:.2f} µs | {py * 1e6:.1f} µs | {py / c:.0f}x |")
-        print(f"\nC host (tests/c_host/fmu_host.c, dlopen, no Python), hover: {c_host_ns(native):.0f} ns per step")
+            print(f"| fmpy FMU2Slave, {name} | {c * 1e6:.2f} µs | {py * 1e6:.1f} µs | {py / c:.0f}x |")
+        c_ns = c_host_ns(native)
+        py_ns = c_host_ns(args.fmu, 20_000, python=True)
+        print(f"| C host (tests/c_host/fmu_host.c, dlopen), hover | {c_ns / 1e3:.2f} µs | {py_ns / 1e3:.1f} µs "
+              f"| {py_ns / c_ns:.0f}x |")
+        references = args.fmu.parent / "native" / "References.fmu"   # its step only looks up a row
+        floor = time_fmu(references, {}, 200_000, tol, {}) if references.exists() else None
+        if floor:
+            print(f"\nfmpy's own cost of a doStep (the native References FMU, which only looks up a row): "
+                  f"{floor * 1e6:.2f} µs, so through fmpy no FMU can be more than {py / floor:.0f}x faster "
+                  f"than the pythonfmu FMU's {py * 1e6:.1f} µs (manoeuvre)")
+        print("\ngoals: native under 2 µs per step in the C host; at least 30x the pythonfmu FMU through fmpy")
 
     return 0
 

@@ -72,24 +72,27 @@ def test_tilt_and_thrust_saturate():
 @pytest.mark.parametrize("name,value,rule", [("Kp_xy", -1.0, "must be positive"),
                                              ("tilt_max", 2.0, "between 0 and pi/2"),
                                              ("m_F", 0.0, "must be positive"),
-                                             ("Kd_att", math.nan, "finite")])
+                                             ("Kd_att", math.nan, "finite"),
+                                             ("d_O_TRO1", 0.0, "must not be 0: the tail rotor")])
 def test_bad_controller_parameters_are_named(name, value, rule):
     with pytest.raises((ControllerError, ValueError), match=rule) as e:
         FlightController(**{name: value})
     assert name in str(e.value)
 
 
-@pytest.fixture(scope="session")
-def controller_fmu(built):
-    return built["Controller"]
+@pytest.fixture(scope="session", params=["Controller", "native/Controller"])
+def controller_fmu(built, request):
+    """The pythonfmu and the native Controller: the same behaviour, the same messages."""
+    return built[request.param]
 
 
-@pytest.fixture(scope="session")
-def references_fmu(built):
-    return built["References"]
+@pytest.fixture(scope="session", params=["References", "native/References"])
+def references_fmu(built, request):
+    return built[request.param]
 
 
-@pytest.mark.parametrize("model", ["Controller", "References", "HelicopterNE"])
+@pytest.mark.parametrize("model", ["Controller", "References", "HelicopterNE", "native/Controller",
+                                   "native/References"])
 def test_loop_fmus_validate_and_document_every_variable(built, model):
     from fmpy import read_model_description
     out = subprocess.run([str(__import__("pathlib").Path(__import__("sys").executable).with_name("fmpy")),

@@ -1,5 +1,6 @@
-"""The native (C99) Helicopter FMU: same interface, same equations, same integrator and
-error rules as the pythonfmu FMU; no Python on the host."""
+"""The native (C99) FMUs: the Helicopter with the same interface, equations, integrator and
+error rules as the pythonfmu FMU, the Controller and References likewise (their behaviour
+is also tested in test_controller.py), and the all-native closed loop; no Python on the host."""
 from __future__ import annotations
 
 import math
@@ -26,20 +27,27 @@ def native_fmu(built):
     return built["native/Helicopter"]
 
 
-def test_validates_and_keeps_the_interface(native_fmu, helicopter_fmu):
-    out = subprocess.run([FMPY, "validate", str(native_fmu)], capture_output=True, text=True)
+NATIVE = ("Helicopter", "Controller", "References")
+
+
+@pytest.mark.parametrize("model", NATIVE)
+def test_validates_and_keeps_the_interface(built, model):
+    native = built[f"native/{model}"]
+    out = subprocess.run([FMPY, "validate", str(native)], capture_output=True, text=True)
     assert "No problems found" in out.stdout, out.stdout + out.stderr
-    a, b = read_model_description(str(native_fmu)), read_model_description(str(helicopter_fmu))
-    key = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.unit, v.start, v.description)
-                      for v in md.modelVariables]
+    a, b = read_model_description(str(native)), read_model_description(str(built[model]))
+    key = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.initial, v.unit, v.start,
+                       v.description) for v in md.modelVariables]
     assert key(a) == key(b)
+    assert [u.variable.name for u in a.outputs] == [u.variable.name for u in b.outputs]
     assert a.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["fmu.c"]
-    with zipfile.ZipFile(native_fmu) as z:
-        assert {"sources/fmu.c", "sources/model.h", "binaries/linux64/Helicopter.so"} <= set(z.namelist())
+    with zipfile.ZipFile(native) as z:
+        assert {"sources/fmu.c", "sources/model.h", f"binaries/linux64/{model}.so"} <= set(z.namelist())
 
 
-def test_no_python_symbols(native_fmu, tmp_path):
-    lib = Path(extract(str(native_fmu), unzipdir=str(tmp_path))) / "binaries/linux64/Helicopter.so"
+@pytest.mark.parametrize("model", NATIVE)
+def test_no_python_symbols(built, model, tmp_path):
+    lib = Path(extract(str(built[f"native/{model}"]), unzipdir=str(tmp_path))) / f"binaries/linux64/{model}.so"
     undefined = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True).stdout
     assert "Py" not in undefined and "python" not in undefined.lower()
 
@@ -80,7 +88,7 @@ def test_errors_and_state(native_fmu):
         c.slave.enterInitializationMode()
         with pytest.raises(FMICallException) as e:
             c.slave.exitInitializationMode()
-        assert e.value.status == 3 and "parameter m_F = -1: must be positive" in c.messages()
+        assert e.value.status == 3 and "parameter m_F = -1.0: must be positive" in c.messages()
         c.slave.reset()
         c.init(**START)
         with pytest.raises(FMICallException) as e:
@@ -117,9 +125,11 @@ def test_c_host_without_python(native_fmu, c_host, tmp_path):
     assert "bad step status 3" in r.stdout
 
 
-def test_fmpy_compile_rebuilds_it_from_sources(native_fmu, tmp_path):
+@pytest.mark.parametrize("model,start", [("Helicopter", START), ("Controller", {"q1_ref": 1.0, "q6": 0.5, "u5": 0.1})])
+def test_fmpy_compile_rebuilds_it_from_sources(built, model, start, tmp_path):
+    native = built[f"native/{model}"]
     src = tmp_path / "src"
-    with zipfile.ZipFile(native_fmu) as z:
+    with zipfile.ZipFile(native) as z:
         z.extractall(src)
     shutil.rmtree(src / "binaries")
     rebuilt = tmp_path / "rebuilt.fmu"
@@ -129,10 +139,12 @@ def test_fmpy_compile_rebuilds_it_from_sources(native_fmu, tmp_path):
                 z.write(f, f.relative_to(src))
     r = subprocess.run([FMPY, "compile", str(rebuilt)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
-    kwargs = dict(stop_time=3.0, start_values=START, relative_tolerance=1e-10)
-    a, b = simulate_fmu(native_fmu, **kwargs), simulate_fmu(rebuilt, **kwargs)
-    for name in STATES:
+    kwargs = dict(stop_time=3.0, start_values=start, relative_tolerance=1e-10)
+    a, b = simulate_fmu(native, **kwargs), simulate_fmu(rebuilt, **kwargs)
+    outputs = [v.name for v in read_model_description(str(native)).modelVariables if v.causality == "output"]
+    for name in outputs:
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-12)
+    assert max(np.ptp(a[n]) for n in outputs) > 0.01      # something moved
 
 
 @pytest.fixture(scope="module")
@@ -154,6 +166,19 @@ def test_native_and_pythonfmu_agree_over_the_60_s_closed_loop(native_plant_loop,
     for i in range(1, 7):
         np.testing.assert_allclose(a[f"Helicopter.q{i}"], b[f"Helicopter.q{i}"], rtol=0, atol=1e-9)
     assert np.ptp(b["Helicopter.q1"]) > 0.9      # the loop flew the scenario
+
+
+def test_the_all_native_loop_agrees_with_the_pythonfmu_loop_over_60_s(built):
+    """Native Helicopter, Controller and References against the pythonfmu ones: the same
+    equations and the same control law, traced into the same operations."""
+    from helifmu.master import Master
+
+    a = Master(built["HelicopterLoop"]).run()
+    b = Master(built["native/HelicopterLoop"]).run()
+    assert set(a.values) == set(b.values) and len(a.values) == 6 + 14 + 4
+    for name in a.values:                         # every output of the three FMUs
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-9, err_msg=name)
+    assert np.ptp(b["Helicopter.q1"]) > 0.9 and np.ptp(b["Helicopter.q6"]) > 0.4
 
 
 def test_native_fmu_in_ecospy(native_plant_loop):
@@ -193,3 +218,50 @@ def test_native_fmu_in_the_ecos_program_without_python(native_fmu, tmp_path):
     t = float(last["time"])
     assert t > 0.9
     assert float(last["instance::q3[REAL]"]) == pytest.approx(-9.81 * t * t / 2, abs=1e-5)   # free fall
+
+
+def test_all_native_loop_in_the_ecos_program_without_python(built, tmp_path):
+    """``models/native/HelicopterLoop.ssp`` in ecospy's ``ecos simulate``: a host with no
+    Python and no preload flies the whole scenario, as the project's master does in ecos'
+    ordering (Jacobi, outputs exchanged after initialization)."""
+    import ecospy
+    from helifmu.master import Master
+
+    ecos = tmp_path / "ecos"
+    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)
+    ecos.chmod(0o755)
+    shutil.copy(built["native/HelicopterLoop"], tmp_path / "HelicopterLoop.ssp")
+    r = subprocess.run([str(ecos), "simulate", "--path", "HelicopterLoop.ssp", "--stepSize", "0.01",
+                        "--stopTime", "60"], cwd=tmp_path, env={"PATH": "/usr/bin:/bin"},
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [line.split(",") for line in (tmp_path / "HelicopterLoop.csv").read_text().strip().splitlines()]
+    header = [h.strip() for h in rows[0]]
+    data = np.array([[float(x) for x in row] for row in rows[1:]])
+    column = {h: data[:, i] for i, h in enumerate(header)}
+    assert column["time"][-1] == pytest.approx(60.0)
+    ours = Master(built["native/HelicopterLoop"], ordering="jacobi").run()
+    for i in (1, 2, 3, 6):
+        q = column[f"Helicopter::q{i}[REAL]"]        # written with 6 decimals
+        np.testing.assert_allclose(q, ours[f"Helicopter.q{i}"][-len(q):], rtol=0, atol=2e-6)
+    assert 0.95 < column["Helicopter::q1[REAL]"].max() < 1.05      # it flew the 1 m step
+
+
+def test_native_controller_is_the_pythonfmu_controller_to_the_bit(built):
+    """The same traced law in C and in Python: equal commands, not just close ones."""
+    rng = np.random.default_rng(11)
+    a, b = Instance(built["Controller"], name="py"), Instance(built["native/Controller"], name="c")
+    outs = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2")
+    try:
+        for inst in (a, b):
+            inst.init(tilt_max=0.3)
+        for _ in range(200):
+            x = dict(zip(STATES, [*rng.uniform(-1, 1, 3), *rng.uniform(-0.4, 0.4, 3), *rng.uniform(-1, 1, 6)]))
+            r = dict(zip(("q1_ref", "q2_ref", "q3_ref", "q6_ref"), rng.uniform(-2, 2, 4)))
+            for inst in (a, b):
+                inst.set(**x, **r)
+                inst.step(0.01)
+            assert a.get(*outs) == b.get(*outs)
+    finally:
+        a.close()
+        b.close()

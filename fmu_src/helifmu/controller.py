@@ -23,7 +23,15 @@ Sampled at each communication point and held in between (zero-order hold):
    compensate both.
 
 Thrust, torques, tail force and tilt saturate at declared limits; the integrator stops
-while thrust or tilt is saturated (anti-windup). Standard library only: it runs inside the FMU.
+while thrust or tilt is saturated (anti-windup).
+
+The law is written once, in :func:`law` and :func:`integrate_law`, over an ``ops`` namespace
+of the few operations it uses: :class:`FLOAT` evaluates it directly, and
+:class:`helifmu.trace.Trace` records it as straight-line code, printed as the Python that
+:class:`FlightController` runs and as the C of the native Controller (the same operations
+in the same order). It therefore has no ``if``: branches are ``ops.select(condition, a, b)``
+with both sides defined, and named intermediate values go through ``ops.let``.
+Standard library only: it runs inside the FMU.
 """
 from __future__ import annotations
 
@@ -31,14 +39,39 @@ import math
 from dataclasses import dataclass
 
 from .model import Coefficients
-from .variables import CONTROLLER, PARAMETERS
+from .trace import NAMESPACE, Trace
+from .variables import CONTROLLER, PARAMETERS, STATES
 
 #: Controller parameters that are not vehicle parameters: gains, limits, rotor torque models.
 GAINS = tuple(n for n in CONTROLLER.names("parameter") if n not in PARAMETERS)
+#: What :func:`law` returns, in order: the six Helicopter inputs, then for inspection.
+LAW_OUTPUTS = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2", "saturated",
+               "alpha1", "alpha2", "alpha3", "b1", "b2", "b3")
+
+
+#: The references, in the order of r.
+REFERENCE_NAMES = ("q1_ref", "q2_ref", "q3_ref", "q6_ref")
+#: Names of the constants of :func:`constants`, in order.
+CONSTANT_NAMES = (*Coefficients.formulas({n: 1.0 for n in PARAMETERS}), "tan_tilt")
 
 
 class ControllerError(ValueError):
     """A controller parameter breaks its rule; the message names both."""
+
+
+class FLOAT:
+    """The operations of the law on floats."""
+
+    sin, cos, tan, asin, atan2, sqrt = math.sin, math.cos, math.tan, math.asin, math.atan2, math.sqrt
+    min, max = min, max
+
+    @staticmethod
+    def select(condition, a, b):
+        return a if condition else b
+
+    @staticmethod
+    def let(name, value):
+        return value
 
 
 @dataclass
@@ -60,8 +93,134 @@ class Output:
         return [self.f_MR3, self.t_MR1, self.t_MR2, self.t_MR3, self.f_TR2, self.t_TR2]
 
 
-def _clamp(x, limit):
-    return limit if x > limit else -limit if x < -limit else x
+def constants(p, ops=FLOAT) -> dict:
+    """What the law needs from the parameters *p* besides the gains: the coefficients of
+    (6) and (30) (:meth:`helifmu.model.Coefficients.formulas`) and ``tan_tilt``."""
+    return {**Coefficients.formulas(p), "tan_tilt": ops.tan(p["tilt_max"])}
+
+
+def _clamp(ops, x, limit):
+    return ops.min(ops.max(x, -limit), limit)
+
+
+def _attitude_matrix(ops, q4, q5, q6, name):
+    """Table 2: the columns f1, f2, f3 in n components, for body-123 angles."""
+    s4, c4, s5, c5, s6, c6 = (ops.let(f"{n}_{name}", f(a)) for n, f, a in (
+        ("s4", ops.sin, q4), ("c4", ops.cos, q4), ("s5", ops.sin, q5), ("c5", ops.cos, q5),
+        ("s6", ops.sin, q6), ("c6", ops.cos, q6)))
+    return ((c5 * c6, -c5 * s6, s5),
+            (c4 * s6 + s4 * s5 * c6, c4 * c6 - s4 * s5 * s6, -s4 * c5),
+            (s4 * s6 - c4 * s5 * c6, s4 * c6 + c4 * s5 * s6, c4 * c5))
+
+
+def law(x, r, xi, p, k, ops=FLOAT) -> tuple:
+    """The commands (:data:`LAW_OUTPUTS`) for the measured state ``x = [q1..q6, u1..u6]``, the
+    references ``r = [q1_ref, q2_ref, q3_ref, q6_ref]``, the integrator state ``xi`` (3), the
+    parameters *p* and the constants *k* (:func:`constants`)."""
+    q1, q2, q3, q4, q5, q6, u1, u2, u3, u4, u5, u6 = x
+    let = ops.let
+    # 1. position loop (N frame)
+    b = p["b_pos"]
+    a1 = let("a1", p["Kp_xy"] * (b * r[0] - q1) + p["Ki_xy"] * xi[0] - p["Kd_xy"] * u1)
+    a2 = let("a2", p["Kp_xy"] * (b * r[1] - q2) + p["Ki_xy"] * xi[1] - p["Kd_xy"] * u2)
+    a3 = let("a3", p["Kp_z"] * (b * r[2] - q3) + p["Ki_z"] * xi[2] - p["Kd_z"] * u3)
+    R = tuple(tuple(let(f"R{i}{j}", e) for j, e in enumerate(row, 1))
+              for i, row in enumerate(_attitude_matrix(ops, q4, q5, q6, "q"), 1))
+    F = (k["m"] * a1, k["m"] * a2, k["m"] * (a3 + k["g"]))
+    f_TR2 = 0.0
+    for _ in range(2):  # the tail force enters the rotor force it depends on: iterate once
+        out = _attitude(ops, p, k, F, f_TR2, R, r[3], u4, u5, u6)
+        f_TR2 = out[4]
+    return out
+
+
+def _attitude(ops, p, k, F, f_TR2, R, yaw, u4, u5, u6) -> tuple:
+    let, select = ops.let, ops.select
+    # 2. main rotor force: F minus the tail side force f_TR2 f2, tilt limited
+    T1 = let("T1", F[0] - f_TR2 * R[0][1])
+    T2 = let("T2", F[1] - f_TR2 * R[1][1])
+    T3 = let("T3", ops.max(F[2] - f_TR2 * R[2][1], 1e-3 * k["m"] * k["g"]))
+    horizontal = let("horizontal", ops.sqrt(T1 * T1 + T2 * T2))
+    scale = let("scale", ops.min(1.0, T3 * k["tan_tilt"] / ops.max(horizontal, 1e-300)))
+    T1, T2 = let("T1s", T1 * scale), let("T2s", T2 * scale)
+    thrust = let("thrust", T1 * R[0][2] + T2 * R[1][2] + T3 * R[2][2])     # along the current f3
+    saturated = let("saturated", select(scale < 1.0, 1.0, select(thrust > p["f_MR3_max"], 1.0,
+                                                                  select(thrust < 0.0, 1.0, 0.0))))
+    thrust = let("f_MR3", ops.min(ops.max(thrust, 0.0), p["f_MR3_max"]))
+    # 3. desired attitude: f3 along T, yaw from the reference
+    n = let("n", ops.sqrt(T1 * T1 + T2 * T2 + T3 * T3))
+    b1, b2, b3 = let("b1", T1 / n), let("b2", T2 / n), let("b3", T3 / n)
+    Rd = _attitude_matrix(ops, ops.atan2(-b2, b3), ops.asin(b1), yaw, "d")
+
+    def E(i, j):  # E = Rd^T R
+        return let(f"E{i + 1}{j + 1}", Rd[0][i] * R[0][j] + Rd[1][i] * R[1][j] + Rd[2][i] * R[2][j])
+    e1 = let("e1", 0.5 * (E(2, 1) - E(1, 2)))     # e_R = vee(E - E^T) / 2
+    e2 = let("e2", 0.5 * (E(0, 2) - E(2, 0)))
+    e3 = let("e3", 0.5 * (E(1, 0) - E(0, 1)))
+    # yaw error beyond 90 deg: keep turning the short way
+    e3 = let("e3s", select(E(0, 0) + E(1, 1) < 0.0, select(e3 >= 0.0, 1.0, -1.0), e3))
+    # 4. desired angular acceleration, eq. (34) inverted
+    al1 = let("alpha1", -p["Kp_att"] * e1 - p["Kd_att"] * u4)
+    al2 = let("alpha2", -p["Kp_att"] * e2 - p["Kd_att"] * u5)
+    al3 = let("alpha3", -p["Kp_yaw"] * e3 - p["Kd_yaw"] * u6)
+    t_MR3 = let("t_MR3", -p["k_Q_MR"] * thrust)                                   # rotor drag torque
+    f_TR2 = let("f_TR2", _clamp(ops, (k["K6p6"] * al3 - t_MR3 - k["K645"] * u4 * u5) / k["d_O_TRO1"],
+                                p["f_TR2_max"]))
+    t_TR2 = let("t_TR2", p["k_Q_TR"] * f_TR2)
+    t_MR1 = let("t_MR1", _clamp(ops, k["K4p4"] * al1 - k["d_H"] * f_TR2 - (k["K456"] * u6 + k["K45"]) * u5,
+                                p["t_MR_max"]))
+    t_MR2 = let("t_MR2", _clamp(ops, k["K5p5"] * al2 - t_TR2 - (k["K546"] * u6 + k["K54"]) * u4,
+                                p["t_MR_max"]))
+    return thrust, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2, saturated, al1, al2, al3, b1, b2, b3
+
+
+def integrate_law(x, r, xi, h, saturated, p, ops=FLOAT) -> list:
+    """The integrator after a step of h: ``xi + h (r - p)``, held while *saturated* (> 0),
+    clamped to ``xi_max``."""
+    return [ops.select(saturated > 0.0, xi[i], _clamp(ops, xi[i] + h * (r[i] - x[i]), p["xi_max"]))
+            for i in range(3)]
+
+
+def trace_law():
+    """:func:`law` and :func:`integrate_law` traced over the names of the inputs (``q1``..,
+    ``q1_ref``.., ``xi1``.. ``xi3``, ``h``), gains and constants (:data:`CONSTANT_NAMES`).
+
+    Returns
+    -------
+    trace : Trace
+        The assignments of both, in order.
+    outputs : tuple of str
+        The names holding :data:`LAW_OUTPUTS`, then the three new integrator states.
+    """
+    xi_names = ("xi1", "xi2", "xi3")
+    inputs = (*STATES, *REFERENCE_NAMES, *xi_names, "h", *GAINS, *CONSTANT_NAMES)
+    t = Trace(reserved=inputs)
+    x, r, xi = ([t.var(n) for n in names] for names in (STATES, REFERENCE_NAMES, xi_names))
+    p, k = {n: t.var(n) for n in GAINS}, {n: t.var(n) for n in CONSTANT_NAMES}
+    out = law(x, r, xi, p, k, t)
+    new_xi = integrate_law(x, r, xi, t.var("h"), out[6], p, t)
+    names = tuple(v.args[0] if v.kind == "var" else t.let(f"{n}_new", v).args[0]
+                  for n, v in zip((*LAW_OUTPUTS, *xi_names), (*out, *new_xi)))
+    return t, names
+
+
+def _compiled_law():
+    """The traced law as one Python function ``law(x, r, xi, h, P) -> (outputs, new xi)``,
+    ``P`` the gains then the constants."""
+    t, names = trace_law()
+    src = ["def law(x, r, xi, h, P):",
+           f"    {', '.join(STATES)}, = x",
+           f"    {', '.join(REFERENCE_NAMES)}, = r",
+           "    xi1, xi2, xi3 = xi",
+           f"    {', '.join((*GAINS, *CONSTANT_NAMES))}, = P",
+           *t.python(),
+           f"    return ({', '.join(names[:-3])}), [{', '.join(names[-3:])}]"]
+    namespace = dict(NAMESPACE)
+    exec(compile("\n".join(src), "<helifmu.controller law>", "exec"), namespace)  # our own code
+    return namespace["law"]
+
+
+_LAW = _compiled_law()
 
 
 class FlightController:
@@ -77,7 +236,7 @@ class FlightController:
     Raises
     ------
     ControllerError, helifmu.model.ParameterError
-        If a value breaks its rule.
+        If a value breaks its rule (:meth:`helifmu.variables.Variable.rules`).
     """
 
     def __init__(self, **params: float):
@@ -86,97 +245,27 @@ class FlightController:
         if unknown:
             raise ControllerError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
         p.update(params)
-        for name in GAINS:
-            value = p[name]
-            if not math.isfinite(value):
-                raise ControllerError(f"parameter {name} = {value!r}: must be a finite number")
-            if CONTROLLER[name].positive and not value > 0.0:
-                raise ControllerError(f"parameter {name} = {value!r}: must be positive "
-                                      f"({CONTROLLER[name].description.lower()})")
-        if not 0.0 < p["tilt_max"] < math.pi / 2:
-            raise ControllerError(f"parameter tilt_max = {p['tilt_max']!r}: must be between 0 and pi/2 rad")
-        if p["d_O_TRO1"] == 0.0:
-            raise ControllerError("parameter d_O_TRO1 = 0.0: the tail rotor needs an arm to control yaw")
+        for name in p:
+            message = CONTROLLER[name].violation(p[name])
+            if message:
+                raise ControllerError(message)
         self.p = p
         self.c = Coefficients.from_parameters(**{n: p[n] for n in PARAMETERS})
-        self.tan_tilt = math.tan(p["tilt_max"])
+        self.k = constants(p)
+        self._P = tuple(float(v) for v in (*(p[n] for n in GAINS), *(self.k[n] for n in CONSTANT_NAMES)))
+
+    def step(self, x, r, xi, h) -> tuple[tuple, list]:
+        """:data:`LAW_OUTPUTS` for the measured state, references and integrator state (as
+        :meth:`control`), and the integrator state after a step of *h*: the traced law."""
+        return _LAW(x, r, xi, h, self._P)
 
     def control(self, x, r, xi) -> Output:
         """Outputs for the measured state ``x = [q1..q6, u1..u6]``, the references
         ``r = [q1_ref, q2_ref, q3_ref, q6_ref]`` and the integrator state ``xi`` (3)."""
-        p, c = self.p, self.c
-        sin, cos = math.sin, math.cos
-        q1, q2, q3, q4, q5, q6, u1, u2, u3, u4, u5, u6 = x
-        # 1. position loop (N frame)
-        b = p["b_pos"]
-        kp, kd, ki = p["Kp_xy"], p["Kd_xy"], p["Ki_xy"]
-        a1 = kp * (b * r[0] - q1) + ki * xi[0] - kd * u1
-        a2 = kp * (b * r[1] - q2) + ki * xi[1] - kd * u2
-        kp, kd, ki = p["Kp_z"], p["Kd_z"], p["Ki_z"]
-        a3 = kp * (b * r[2] - q3) + ki * xi[2] - kd * u3
-        # current attitude, Table 2: columns f1, f2, f3 in n components
-        s4, c4, s5, c5, s6, c6 = sin(q4), cos(q4), sin(q5), cos(q5), sin(q6), cos(q6)
-        R = ((c5 * c6, -c5 * s6, s5),
-             (c4 * s6 + s4 * s5 * c6, c4 * c6 - s4 * s5 * s6, -s4 * c5),
-             (s4 * s6 - c4 * s5 * c6, s4 * c6 + c4 * s5 * s6, c4 * c5))
-        m = c.m
-        F = (m * a1, m * a2, m * (a3 + c.g))
-        f_TR2 = 0.0
-        for _ in range(2):  # the tail force enters the rotor force it depends on: iterate once
-            out = self._attitude(F, f_TR2, R, r[3], u4, u5, u6)
-            f_TR2 = out.f_TR2
-        return out
-
-    def _attitude(self, F, f_TR2, R, yaw, u4, u5, u6) -> Output:
-        p, c = self.p, self.c
-        # 2. main rotor force: F minus the tail side force f_TR2 f2, tilt limited
-        T1 = F[0] - f_TR2 * R[0][1]
-        T2 = F[1] - f_TR2 * R[1][1]
-        T3 = F[2] - f_TR2 * R[2][1]
-        saturated = False
-        T3 = max(T3, 1e-3 * c.m * c.g)
-        horizontal = math.hypot(T1, T2)
-        if horizontal > T3 * self.tan_tilt:
-            scale = T3 * self.tan_tilt / horizontal
-            T1, T2 = T1 * scale, T2 * scale
-            saturated = True
-        thrust = T1 * R[0][2] + T2 * R[1][2] + T3 * R[2][2]     # along the current f3
-        if thrust > p["f_MR3_max"] or thrust < 0.0:
-            thrust = min(max(thrust, 0.0), p["f_MR3_max"])
-            saturated = True
-        # 3. desired attitude: f3 along T, yaw from the reference
-        n = math.sqrt(T1 * T1 + T2 * T2 + T3 * T3)
-        b1, b2, b3 = T1 / n, T2 / n, T3 / n
-        q5d = math.asin(b1)
-        q4d = math.atan2(-b2, b3)
-        s4, c4, s5, c5 = math.sin(q4d), math.cos(q4d), math.sin(q5d), math.cos(q5d)
-        s6, c6 = math.sin(yaw), math.cos(yaw)
-        Rd = ((c5 * c6, -c5 * s6, s5),
-              (c4 * s6 + s4 * s5 * c6, c4 * c6 - s4 * s5 * s6, -s4 * c5),
-              (s4 * s6 - c4 * s5 * c6, s4 * c6 + c4 * s5 * s6, c4 * c5))
-        # E = Rd^T R; e_R = vee(E - E^T) / 2
-        def E(i, j):
-            return Rd[0][i] * R[0][j] + Rd[1][i] * R[1][j] + Rd[2][i] * R[2][j]
-        e1 = 0.5 * (E(2, 1) - E(1, 2))
-        e2 = 0.5 * (E(0, 2) - E(2, 0))
-        e3 = 0.5 * (E(1, 0) - E(0, 1))
-        if E(0, 0) + E(1, 1) < 0.0:  # yaw error beyond 90 deg: keep turning the short way
-            e3 = math.copysign(1.0, e3) if e3 else 1.0
-        # 4. desired angular acceleration, eq. (34) inverted
-        al1 = -p["Kp_att"] * e1 - p["Kd_att"] * u4
-        al2 = -p["Kp_att"] * e2 - p["Kd_att"] * u5
-        al3 = -p["Kp_yaw"] * e3 - p["Kd_yaw"] * u6
-        t_MR3 = -p["k_Q_MR"] * thrust                                     # rotor drag torque
-        f_TR2 = _clamp((c.K6p6 * al3 - t_MR3 - c.K645 * u4 * u5) / c.d_O_TRO1, p["f_TR2_max"])
-        t_TR2 = p["k_Q_TR"] * f_TR2
-        t_MR1 = _clamp(c.K4p4 * al1 - c.d_H * f_TR2 - (c.K456 * u6 + c.K45) * u5, p["t_MR_max"])
-        t_MR2 = _clamp(c.K5p5 * al2 - t_TR2 - (c.K546 * u6 + c.K54) * u4, p["t_MR_max"])
-        return Output(thrust, t_MR1, t_MR2, t_MR3, f_TR2, t_TR2, saturated, (al1, al2, al3), (b1, b2, b3))
+        out, _ = _LAW(x, r, xi, 0.0, self._P)
+        return Output(*out[:6], out[6] > 0.0, tuple(out[7:10]), tuple(out[10:13]))
 
     def integrate(self, x, r, xi, h, saturated: bool) -> list:
         """The integrator after a step of h: ``xi + h (r - p)``, held while saturated,
         clamped to ``xi_max``."""
-        if saturated:
-            return list(xi)
-        lim = self.p["xi_max"]
-        return [_clamp(xi[i] + h * (r[i] - x[i]), lim) for i in range(3)]
+        return integrate_law(x, r, xi, h, 1.0 if saturated else 0.0, self.p)

@@ -294,7 +294,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU")
     ap.add_argument("--no-initial-exchange", action="store_true",
                     help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp)")
-    ap.add_argument("-o", "--output", type=Path, help="results CSV (default: models/results/<ssp>.csv)")
+    ap.add_argument("-o", "--output", type=Path, help="results CSV (default: models/results/<ssp>.csv, "
+                    "the SSP's folder under models/ kept)")
     ap.add_argument("--plot", type=Path, help="PNG plot (default: beside the CSV)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
@@ -309,11 +310,15 @@ def main(argv=None) -> int:
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
                     args.tolerance, initial_exchange=not args.no_initial_exchange)
     result = master.run(args.stop_time, progress=not args.no_progress)
-    out = args.output or repo_models / "results" / f"{args.ssp.stem}.csv"
+    try:   # models/native/HelicopterLoop.ssp -> models/results/native/HelicopterLoop.csv
+        name = args.ssp.resolve().relative_to(repo_models.resolve()).with_suffix(".csv")
+    except ValueError:
+        name = Path(f"{args.ssp.stem}.csv")
+    out = args.output or repo_models / "results" / name
     out.parent.mkdir(parents=True, exist_ok=True)
     result.to_csv(out)
     png = plot(result, args.plot or out.with_suffix(".png"),
-               f"{args.ssp.stem}, {args.ordering}, step {args.step_size} s")
+               f"{name.with_suffix('')}, {args.ordering}, step {args.step_size} s")
     span = result.time[-1] - result.time[0]
     print(f"{len(result.time) - 1} steps of {args.step_size} s in {result.wall_time:.2f} s wall "
           f"time ({span / result.wall_time:.0f}x real time)\nresults: {out}\nplot:    {png}")

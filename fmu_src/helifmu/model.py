@@ -42,6 +42,33 @@ class Coefficients:
     K645: float
     K6p6: float
 
+    @staticmethod
+    def formulas(p) -> dict:
+        """The coefficients from the parameters *p* (a mapping by name): arithmetic only, so
+        that sympy symbols give the expressions that the native Controller is generated from."""
+        m_F, m_MR, I_MR11 = p["m_F"], p["m_MR"], p["I_MR11"]
+        m = m_F + m_MR
+        delta = p["d_O_FO3"] - p["d_O_MRO3"]
+        md2 = m_F * m_MR * (delta * delta) / m                              # (30)
+        return dict(
+            m=m,
+            g=p["g"],
+            d_H=(m_F * p["d_O_FO3"] + m_MR * p["d_O_MRO3"]) / m,           # (6)
+            d_O_TRO1=p["d_O_TRO1"],
+            omega_MR=p["omega_MR"],
+            K456=p["I_F22"] - p["I_F33"] - I_MR11 + md2,                   # (30)
+            K4p4=p["I_F11"] + I_MR11 + md2,
+            K45=-2.0 * I_MR11 * p["omega_MR"],
+            K546=p["I_F33"] - p["I_F11"] + I_MR11 - md2,
+            K5p5=p["I_F22"] + I_MR11 + md2,
+            K54=2.0 * I_MR11 * p["omega_MR"],
+            K645=p["I_F11"] - p["I_F22"],
+            K6p6=p["I_F33"] + 2.0 * I_MR11,
+        )
+
+    #: The coefficients that must be positive: the mass matrix' diagonal of (34).
+    POSITIVE = ("K4p4", "K5p5", "K6p6")
+
     @classmethod
     def from_parameters(cls, **params: float) -> "Coefficients":
         """Check the parameters and compute the coefficients.
@@ -62,32 +89,11 @@ class Coefficients:
             raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
         p = {**DEFAULTS, **params}
         for name in PARAMETERS:
-            value = p[name]
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ParameterError(f"parameter {name} = {value!r}: must be a finite number")
-            if HELICOPTER[name].positive and not value > 0.0:
-                raise ParameterError(f"parameter {name} = {value!r}: must be positive "
-                                     f"({HELICOPTER[name].description.lower()})")
-        m_F, m_MR, I_MR11 = p["m_F"], p["m_MR"], p["I_MR11"]
-        m = m_F + m_MR
-        delta = p["d_O_FO3"] - p["d_O_MRO3"]
-        md2 = m_F * m_MR * (delta * delta) / m                              # (30)
-        c = cls(
-            m=m,
-            g=p["g"],
-            d_H=(m_F * p["d_O_FO3"] + m_MR * p["d_O_MRO3"]) / m,           # (6)
-            d_O_TRO1=p["d_O_TRO1"],
-            omega_MR=p["omega_MR"],
-            K456=p["I_F22"] - p["I_F33"] - I_MR11 + md2,                   # (30)
-            K4p4=p["I_F11"] + I_MR11 + md2,
-            K45=-2.0 * I_MR11 * p["omega_MR"],
-            K546=p["I_F33"] - p["I_F11"] + I_MR11 - md2,
-            K5p5=p["I_F22"] + I_MR11 + md2,
-            K54=2.0 * I_MR11 * p["omega_MR"],
-            K645=p["I_F11"] - p["I_F22"],
-            K6p6=p["I_F33"] + 2.0 * I_MR11,
-        )
-        for name in ("K4p4", "K5p5", "K6p6"):
+            message = HELICOPTER[name].violation(p[name])
+            if message:
+                raise ParameterError(message)
+        c = cls(**cls.formulas(p))
+        for name in cls.POSITIVE:
             value = getattr(c, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ParameterError(f"coefficient {name} = {value!r} of eq. (30): must be positive")

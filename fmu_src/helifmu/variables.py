@@ -9,7 +9,8 @@ Only the standard library is used: this module runs inside the FMU.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 #: SI units used by the project, as exponents of the SI base units (FMI 2.0 ``BaseUnit``).
 UNITS: dict[str, dict[str, int]] = {
@@ -53,6 +54,9 @@ class Variable:
         ``exact`` or ``calculated`` where FMI asks for it.
     positive : bool
         Physical rule checked at fmi2ExitInitializationMode: the value must be > 0.
+    rule : tuple of (str, str), optional
+        A further rule, ``(condition, what it means)``: a condition on the value ``x`` that
+        is both a Python and a C expression, e.g. ``("x != 0.0", "the tail rotor needs an arm")``.
     depends_on : tuple of str
         For calculated outputs: the variables they are computed from at initialization.
     """
@@ -66,10 +70,31 @@ class Variable:
     initial: str | None = None
     positive: bool = False
     depends_on: tuple[str, ...] = field(default_factory=tuple)
+    rule: tuple[str, str] | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
             raise ValueError(f"{self.name}: unknown unit {self.unit!r}")
+
+    def rules(self) -> list[tuple[str, str]]:
+        """The rules of a parameter as ``(condition on x, what x must be)``, in the order they
+        are checked. Each condition is valid Python and C (``isfinite`` is math.isfinite or
+        C99's): the pythonfmu and the native FMUs check the same rules with the same words."""
+        rules = [("isfinite(x)", "must be a finite number")]
+        if self.positive:
+            rules.append(("x > 0.0", f"must be positive ({self.description.lower()})"))
+        if self.rule:
+            rules.append(self.rule)
+        return rules
+
+    def violation(self, value) -> str | None:
+        """The message for a *value* that breaks one of :meth:`rules`, or None."""
+        if not isinstance(value, (int, float)):
+            return f"parameter {self.name} = {value!r}: must be a finite number"
+        for condition, text in self.rules():
+            if not eval(condition, {"isfinite": math.isfinite, "x": value}):  # our table's text
+                return f"parameter {self.name} = {value!r}: {text}"
+        return None
 
 
 @dataclass(frozen=True)
@@ -174,8 +199,15 @@ PARAMETERS = tuple(HELICOPTER.names("parameter"))
 DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
 
 
-def _gain(name, unit, start, description, positive=True):
-    return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive)
+def _gain(name, unit, start, description, positive=True, rule=None):
+    return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive, rule=rule)
+
+
+def _assumed(v: Variable) -> Variable:
+    """A Helicopter parameter as the controller assumes it, with the controller's own rules."""
+    if v.name == "d_O_TRO1":
+        return replace(v, rule=("x != 0.0", "must not be 0: the tail rotor needs an arm to control yaw"))
+    return v
 
 
 _MEASURED = tuple(
@@ -196,7 +228,7 @@ _COMMANDS = tuple(
 #: (named and defaulting as the Helicopter's), its gains and limits, the measured state and
 #: references as inputs, the six Helicopter inputs as outputs.
 CONTROLLER = Table((
-    *(v for v in HELICOPTER if v.causality == "parameter"),
+    *(_assumed(v) for v in HELICOPTER if v.causality == "parameter"),
     _gain("Kp_xy", "1/s2", 4.32, "Horizontal position gain (3 lam^2, lam = 1.2 rad/s)"),
     _gain("Kd_xy", "1/s", 3.6, "Horizontal velocity gain (3 lam)"),
     _gain("Ki_xy", "1/s3", 1.728, "Horizontal integral gain (lam^3)"),
@@ -209,7 +241,8 @@ CONTROLLER = Table((
     _gain("Kd_att", "1/s", 24.0, "Roll and pitch rate gain (2 omega)"),
     _gain("Kp_yaw", "1/s2", 16.0, "Yaw attitude gain (omega^2, omega = 4 rad/s)"),
     _gain("Kd_yaw", "1/s", 8.0, "Yaw rate gain (2 omega)"),
-    _gain("tilt_max", "rad", 0.35, "Largest tilt of the rotor force from the vertical n3"),
+    _gain("tilt_max", "rad", 0.35, "Largest tilt of the rotor force from the vertical n3",
+          rule=(f"x < {math.pi / 2!r}", "must be between 0 and pi/2 rad")),
     _gain("f_MR3_max", "N", 160.0, "Largest main rotor thrust (thrust is limited to 0..f_MR3_max)"),
     _gain("t_MR_max", "N.m", 30.0, "Largest |t_MR1| and |t_MR2|"),
     _gain("f_TR2_max", "N", 30.0, "Largest |f_TR2|"),

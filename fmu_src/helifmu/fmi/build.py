@@ -89,6 +89,8 @@ FMUS = {
     "References": FmuSpec("References", "loop_slaves", "ReferencesSlave",
                           (("references", "references.csv"),)),
 }
+#: The FMUs that are also built natively (C99, no Python), into ``native/``.
+NATIVE = ("Helicopter", "Controller", "References")
 #: Data files bundled by default (``--references`` and so on override them).
 DEFAULT_DATA = {"references": REPO / "models" / "references.csv"}
 
@@ -214,14 +216,16 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None) -> list[Path]:
         work = Path(tmp)
         shims = compile_shims(work)
         built = [build(FMUS[n], Path(out_dir), shims, work, data) for n in names]
-    if "Helicopter" in names and sys.platform.startswith("linux"):
-        from ..native.generate import build_native_helicopter
+    native = [n for n in names if n in NATIVE]
+    if native and sys.platform.startswith("linux"):
+        from ..native.generate import build_native
         with tempfile.TemporaryDirectory(prefix="helifmu_native_") as tmp:
             compilers = {"win64": shutil.which("x86_64-w64-mingw32-gcc")}
-            built.append(build_native_helicopter(Path(out_dir) / "native", Path(tmp), FMI_HEADERS, compilers))
-    for plant in ("Helicopter", "HelicopterNE"):
-        if all((Path(out_dir) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
-            built.append(build_loop_ssp(out_dir, plant))
+            built += [build_native(n, Path(out_dir) / "native", Path(tmp), FMI_HEADERS, compilers,
+                                   {**DEFAULT_DATA, **(data or {})}) for n in native]
+    for folder, plant in ((out_dir, "Helicopter"), (out_dir, "HelicopterNE"), (Path(out_dir) / "native", "Helicopter")):
+        if all((Path(folder) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
+            built.append(build_loop_ssp(folder, plant))
     return built
 
 

@@ -57,9 +57,8 @@ class ControllerSlave(TableSlave):
     def _step(self, t, h):
         v, fc = self.values, self.controller
         x, r = v[self._X], v[self._R]
-        out = fc.control(x, r, self.xi)
-        v[self._OUT] = out.as_list()
-        self.xi = fc.integrate(x, r, self.xi, h, out.saturated)
+        out, self.xi = fc.step(x, r, self.xi, h)
+        v[self._OUT] = out[:6]
         return True
 
     def _snapshot(self):

@@ -1,0 +1,92 @@
+"""``model.h`` of each native FMU (build time): the tables, then what is generated for that
+model, then its hand-written hooks (``helicopter.h``, ``controller.h``, ``references.h``).
+
+- Helicopter: (14) and (34) as the C99 printing of the generated derivation, the same code
+  the pythonfmu FMU runs (:mod:`helifmu.derivation.generate`).
+- Controller: :func:`helifmu.controller.law` traced (:mod:`helifmu.trace`) and printed as C,
+  the same straight-line code the pythonfmu Controller runs as Python.
+- References: the rows of the reference CSV, compiled in.
+"""
+from __future__ import annotations
+
+import importlib
+
+from ..controller import CONSTANT_NAMES, LAW_OUTPUTS, REFERENCE_NAMES, constants, trace_law
+from ..equations import load
+from ..model import SINGULARITY_COS, Coefficients
+from ..trace import Trace
+from ..variables import CONTROLLER, HELICOPTER, INPUTS, PARAMETERS, REFERENCES, STATES
+from .header import c_array, check_parameters, read_names, tables
+
+def _end(hooks: str) -> list[str]:
+    return [f'#include "{hooks}"', "", "#endif", ""]
+
+
+def helicopter(guid: str, tolerance: float, derivation: str = "kane") -> str:
+    load(derivation)
+    gen = importlib.import_module(f"{__package__.rsplit('.', 1)[0]}.generated.{derivation}")
+    table, vr = HELICOPTER, HELICOPTER.vr
+    consts = [t for t, _ in gen.C_CONSTANTS]
+    lines = tables(table, guid, tolerance, f"the {derivation} derivation (helifmu.generated.{derivation})")
+    lines += [f"#define N_X {len(STATES)}", f"#define N_U {len(INPUTS)}",
+              f"#define N_CONSTANTS {max(len(consts), 1)}", f"#define Q5_INDEX {STATES.index('q5')}",
+              f"#define VR_Q5 {vr('q5')}", f"#define VR_Q7 {vr('q7')}", f"#define VR_U7 {vr('u7')}",
+              f"#define VR_OMEGA_MR {vr('omega_MR')}", f"#define SINGULARITY_COS {SINGULARITY_COS!r}",
+              c_array("unsigned", "X_VR", (vr(n) for n in STATES)),
+              c_array("unsigned", "U_VR", (vr(n) for n in INPUTS)), ""]
+    lines += check_parameters(table, gen.C_CHECKS)   # K4p4, K5p5, K6p6: the mass matrix' diagonal
+    lines += ["static void model_constants(const double *v, double *k)", "{", *read_names(table, PARAMETERS)]
+    for i, (t, expr) in enumerate(gen.C_CONSTANTS):
+        lines += [f"    const double {t} = {expr};", f"    k[{i}] = {t};"]
+    lines += ["    (void)k;" if not consts else "", "}", "",
+              "/* (14) and (34), generated with common-subexpression elimination */",
+              "static void model_rhs(const double *x, const double *f, const double *k, double *dx)", "{"]
+    lines += [f"    const double {n} = x[{i}];" for i, n in enumerate(STATES)]
+    lines += [f"    const double {n} = f[{i}];" for i, n in enumerate(INPUTS)]
+    lines += [f"    const double {t} = k[{i}];" for i, t in enumerate(consts)]
+    lines += [f"    const double {t} = {expr};" for t, expr in gen.C_CODE]
+    lines += [f"    dx[{i}] = d_{n};" for i, n in enumerate(STATES)]
+    lines += [f"    (void){n};" for n in (*STATES, *INPUTS)]
+    return "\n".join([*lines, "}", "", *_end("helicopter.h")])
+
+
+def controller(guid: str, tolerance: float) -> str:
+    table, vr = CONTROLLER, CONTROLLER.vr
+    params = table.names("parameter")
+    law, names = trace_law()
+    k_trace = Trace()
+    k = constants({n: k_trace.var(n) for n in params}, k_trace)
+    commands = LAW_OUTPUTS[:6]
+    lines = tables(table, guid, tolerance, "helifmu.controller.law, traced")
+    lines += [f"#define N_CONSTANTS {len(CONSTANT_NAMES)}", "#define N_XI 3",
+              "#define N_INTERNAL (N_XI + N_CONSTANTS) /* the integrals xi1..xi3, then the constants */",
+              f"#define N_LAW {len(names)}", f"#define N_COMMANDS {len(commands)}",
+              f"#define LAW_SATURATED {LAW_OUTPUTS.index('saturated')}",
+              c_array("unsigned", "COMMAND_VR", (vr(n) for n in commands)), ""]
+    lines += check_parameters(table, [(n, k[n].print(1)) for n in Coefficients.POSITIVE])
+    lines += ["/* the constants of (6), (30) and tan(tilt_max) */",
+              "static void model_constants(const double *v, double *k)", "{", *read_names(table, params)]
+    lines += [f"    k[{i}] = {k[n].print(1)}; /* {n} */" for i, n in enumerate(CONSTANT_NAMES)]
+    lines += ["}", "",
+              "/* the control law traced from helifmu.controller.law: out = the commands, saturated,",
+              "   alpha1..3, b1..b3, then the integrals after a step of h */",
+              "static void control_law(const double *v, const double *w, double h, double *out)", "{"]
+    lines += read_names(table, (*STATES, *REFERENCE_NAMES, *(n for n in params if n not in PARAMETERS)))
+    lines += [f"    const double xi{i + 1} = w[{i}];" for i in range(3)]
+    lines += [f"    const double {n} = w[N_XI + {i}];" for i, n in enumerate(CONSTANT_NAMES)]
+    lines += law.c()
+    lines += [f"    out[{i}] = {n};" for i, n in enumerate(names)]
+    lines += [f"    (void){n};" for n in (*(t for t, _ in law.assignments), *CONSTANT_NAMES, "h")]
+    return "\n".join([*lines, "}", "", *_end("controller.h")])
+
+
+def references(guid: str, tolerance: float, times, rows, source: str) -> str:
+    table, vr = REFERENCES, REFERENCES.vr
+    outputs = table.names("output")
+    lines = tables(table, guid, tolerance, f"the rows of {source}")
+    lines += [f"#define N_ROWS {len(times)}", f"#define N_REFS {len(outputs)}", "#define N_INTERNAL 1",
+              c_array("unsigned", "REF_VR", (vr(n) for n in outputs)),
+              c_array("double", "ROW_TIMES", map(repr, map(float, times))),
+              f"static const double ROWS[][N_REFS] = {{{', '.join('{' + ', '.join(map(repr, map(float, r))) + '}' for r in rows)}}};",
+              "", *check_parameters(table)]
+    return "\n".join([*lines, *_end("references.h")])

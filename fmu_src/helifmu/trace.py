@@ -1,0 +1,111 @@
+"""Straight-line code traced from a function written over an ``ops`` namespace.
+
+A function such as :func:`helifmu.controller.law` is called once with :class:`Node` values
+in place of numbers and a :class:`Trace` as ``ops``; every operation builds an expression
+node, and ``ops.let(name, value)`` records an assignment. The assignments are then printed
+as Python (:meth:`Trace.python`) or as C99 (:meth:`Trace.c`) from the same nodes, fully
+parenthesized, so that both evaluate the same IEEE operations in the same order.
+Standard library only: it runs inside the FMU.
+"""
+from __future__ import annotations
+
+import math
+
+#: Function names: (Python, C99).
+FUNCTIONS = {"sin": ("sin", "sin"), "cos": ("cos", "cos"), "tan": ("tan", "tan"),
+             "asin": ("asin", "asin"), "atan2": ("atan2", "atan2"), "sqrt": ("sqrt", "sqrt"),
+             "min": ("min", "fmin"), "max": ("max", "fmax")}
+#: What Python code printed by :meth:`Trace.python` needs in its namespace.
+NAMESPACE = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin,
+             "atan2": math.atan2, "sqrt": math.sqrt}
+
+
+def _node(x) -> "Node":
+    if isinstance(x, Node):
+        return x
+    if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x):
+        return Node("num", float(x))
+    raise TypeError(f"cannot trace {x!r}")
+
+
+class Node:
+    """An expression: ``num`` (value), ``var`` (name), ``op`` (+ - * / < > >= <=, two
+    operands), ``neg``, ``call`` (function name, operands), ``select`` (condition, a, b)."""
+
+    __slots__ = ("kind", "args")
+
+    def __init__(self, kind, *args):
+        self.kind, self.args = kind, args
+
+    def _op(self, op, other, swap=False):
+        a, b = (_node(other), self) if swap else (self, _node(other))
+        return Node("op", op, a, b)
+
+    def __add__(self, o): return self._op("+", o)
+    def __radd__(self, o): return self._op("+", o, True)
+    def __sub__(self, o): return self._op("-", o)
+    def __rsub__(self, o): return self._op("-", o, True)
+    def __mul__(self, o): return self._op("*", o)
+    def __rmul__(self, o): return self._op("*", o, True)
+    def __truediv__(self, o): return self._op("/", o)
+    def __rtruediv__(self, o): return self._op("/", o, True)
+    def __lt__(self, o): return self._op("<", o)
+    def __gt__(self, o): return self._op(">", o)
+    def __le__(self, o): return self._op("<=", o)
+    def __ge__(self, o): return self._op(">=", o)
+    def __neg__(self): return Node("neg", self)
+    def __bool__(self): raise TypeError("a traced function cannot branch on a value: use ops.select")
+
+    def print(self, language: int) -> str:
+        """The expression as Python (``language=0``) or C99 (1)."""
+        kind, args = self.kind, self.args
+        if kind == "num":
+            return repr(args[0]) if args[0] >= 0.0 else f"({args[0]!r})"
+        if kind == "var":
+            return args[0]
+        if kind == "op":
+            return f"({args[1].print(language)} {args[0]} {args[2].print(language)})"
+        if kind == "neg":
+            return f"(-{args[0].print(language)})"
+        if kind == "call":
+            return f"{FUNCTIONS[args[0]][language]}({', '.join(a.print(language) for a in args[1:])})"
+        c, a, b = (x.print(language) for x in args)
+        return f"({a} if {c} else {b})" if language == 0 else f"({c} ? {a} : {b})"
+
+
+def _call(name):
+    return lambda *operands: Node("call", name, *(_node(o) for o in operands))
+
+
+class Trace:
+    """The ``ops`` namespace that records; :attr:`assignments` holds ``(name, Node)``."""
+
+    sin, cos, tan, asin, atan2, sqrt, min, max = (staticmethod(_call(n)) for n in FUNCTIONS)
+
+    def __init__(self, reserved=()):
+        self.assignments: list[tuple[str, Node]] = []
+        self._taken: set[str] = set(reserved)
+
+    @staticmethod
+    def var(name: str) -> Node:
+        return Node("var", name)
+
+    @staticmethod
+    def select(condition, a, b) -> Node:
+        return Node("select", _node(condition), _node(a), _node(b))
+
+    def let(self, name: str, value) -> Node:
+        """Record ``name = value`` (renamed ``name_2``, ... when taken) and return the name."""
+        unique, n = name, 1
+        while unique in self._taken:
+            n += 1
+            unique = f"{name}_{n}"
+        self._taken.add(unique)
+        self.assignments.append((unique, _node(value)))
+        return Node("var", unique)
+
+    def python(self, indent="    ") -> list[str]:
+        return [f"{indent}{t} = {e.print(0)}" for t, e in self.assignments]
+
+    def c(self, indent="    ") -> list[str]:
+        return [f"{indent}const double {t} = {e.print(1)};" for t, e in self.assignments]
