@@ -114,6 +114,13 @@ def test_controller_fmu_errors(controller_fmu):
             c.slave.exitInitializationMode()
         assert e.value.status == ERROR and "parameter Kp_xy = -2.0: must be positive" in c.messages()
         c.slave.reset()
+        c.slave.setupExperiment(startTime=0.0)
+        c.set(d_O_TRO1=0.0)
+        c.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            c.slave.exitInitializationMode()
+        assert e.value.status == ERROR and "parameter d_O_TRO1 = 0.0: must not be 0" in c.messages()
+        c.slave.reset()
         c.init()
         with pytest.raises(FMICallException) as e:
             c.set(q1=math.nan)

@@ -4,6 +4,7 @@ is also tested in test_controller.py), and the all-native closed loop; no Python
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -46,10 +47,26 @@ def test_validates_and_keeps_the_interface(built, model):
 
 
 @pytest.mark.parametrize("model", NATIVE)
-def test_no_python_symbols(built, model, tmp_path):
-    lib = Path(extract(str(built[f"native/{model}"]), unzipdir=str(tmp_path))) / f"binaries/linux64/{model}.so"
-    undefined = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True).stdout
+def test_binaries_export_fmi2_and_need_no_python(built, model, tmp_path):
+    """linux64 always, win64 where MinGW-w64 is installed (CI installs it)."""
+    from test_integration import FMI2_FUNCTIONS
+
+    root = Path(extract(str(built[f"native/{model}"]), unzipdir=str(tmp_path)))
+    lib = root / f"binaries/linux64/{model}.so"
+    nm = lambda *flags: subprocess.run(["nm", "-D", *flags, str(lib)], capture_output=True, text=True,
+                                       check=True).stdout
+    assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm("--defined-only").splitlines()}
+    undefined = nm("--undefined-only")
     assert "Py" not in undefined and "python" not in undefined.lower()
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    if objdump is None:
+        assert not os.environ.get("CI"), "CI must install MinGW-w64 (see .ci/run)"
+        pytest.skip("MinGW-w64 not installed: no win64 binary")
+    dump = subprocess.run([objdump, "-p", str(root / f"binaries/win64/{model}.dll")], capture_output=True,
+                          text=True, check=True).stdout
+    assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
+    imported = {line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line}
+    assert imported <= {"kernel32.dll", "msvcrt.dll"}, imported    # nothing a Windows host lacks
 
 
 def test_agrees_with_the_pythonfmu_fmu(native_fmu, helicopter_fmu, helicopter_dir):
@@ -123,6 +140,16 @@ def test_c_host_without_python(native_fmu, c_host, tmp_path):
     t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
     assert q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9) and u3 == pytest.approx(-9.81, abs=1e-9)
     assert "bad step status 3" in r.stdout
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_c_host_under_valgrind(native_fmu, c_host, tmp_path):
+    """The C runtime makes no invalid memory access and leaks nothing."""
+    r = c_host.run(native_fmu, tmp_path / "fmu", {"PATH": "/usr/bin:/bin"},
+                   prefix=["valgrind", "--leak-check=full", "--error-exitcode=9"], timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in r.stderr
+    assert "All heap blocks were freed" in r.stderr or "definitely lost: 0 bytes" in r.stderr
 
 
 @pytest.mark.parametrize("model,start", [("Helicopter", START), ("Controller", {"q1_ref": 1.0, "q6": 0.5, "u5": 0.1})])
