@@ -102,6 +102,16 @@ class Instance:
         self.slave.exitInitializationMode()
         return self
 
+    def init_error(self, **values: float) -> FMICallException:
+        """Initialize with *values* that must be refused; the exception of
+        fmi2ExitInitializationMode (the test asserts it was raised)."""
+        self.slave.setupExperiment(startTime=0.0)
+        self.set(**values)
+        self.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            self.slave.exitInitializationMode()
+        return e.value
+
     def step(self, h: float) -> None:
         self.slave.doStep(self.t, h)
         self.t += h

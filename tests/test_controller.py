@@ -107,19 +107,11 @@ def test_controller_fmu_errors(controller_fmu):
     from conftest import Instance
     c = Instance(controller_fmu)
     try:
-        c.slave.setupExperiment(startTime=0.0)
-        c.set(Kp_xy=-2.0)
-        c.slave.enterInitializationMode()
-        with pytest.raises(FMICallException) as e:
-            c.slave.exitInitializationMode()
-        assert e.value.status == ERROR and "parameter Kp_xy = -2.0: must be positive" in c.messages()
+        assert c.init_error(Kp_xy=-2.0).status == ERROR
+        assert "parameter Kp_xy = -2.0: must be positive" in c.messages()
         c.slave.reset()
-        c.slave.setupExperiment(startTime=0.0)
-        c.set(d_O_TRO1=0.0)
-        c.slave.enterInitializationMode()
-        with pytest.raises(FMICallException) as e:
-            c.slave.exitInitializationMode()
-        assert e.value.status == ERROR and "parameter d_O_TRO1 = 0.0: must not be 0" in c.messages()
+        assert c.init_error(d_O_TRO1=0.0).status == ERROR
+        assert "parameter d_O_TRO1 = 0.0: must not be 0" in c.messages()
         c.slave.reset()
         c.init()
         with pytest.raises(FMICallException) as e:

@@ -100,12 +100,8 @@ def test_free_fall_from_the_shell(native_fmu, tmp_path):
 def test_errors_and_state(native_fmu):
     c = Instance(native_fmu, name="errors")
     try:
-        c.slave.setupExperiment(startTime=0.0)
-        c.set(m_F=-1.0)
-        c.slave.enterInitializationMode()
-        with pytest.raises(FMICallException) as e:
-            c.slave.exitInitializationMode()
-        assert e.value.status == 3 and "parameter m_F = -1.0: must be positive" in c.messages()
+        assert c.init_error(m_F=-1.0).status == 3
+        assert "parameter m_F = -1.0: must be positive" in c.messages()
         c.slave.reset()
         c.init(**START)
         with pytest.raises(FMICallException) as e:

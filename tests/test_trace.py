@@ -9,7 +9,8 @@ import subprocess
 import pytest
 
 from helifmu.controller import FLOAT, FlightController, integrate_law, law
-from helifmu.trace import NAMESPACE, Trace
+from helifmu.codegen import compile_function
+from helifmu.trace import Trace
 
 
 def sample(x, y, ops):
@@ -34,10 +35,9 @@ POINTS = [(random.Random(i).uniform(-3, 3), random.Random(i + 100).uniform(-3, 3
 def test_printed_python_equals_the_function_on_floats():
     t, names = traced()
     src = "\n".join(["def f(x, y):", *t.python(), f"    return [{', '.join(names)}]"])
-    namespace = dict(NAMESPACE)
-    exec(src, namespace)
+    f = compile_function(src, "f")
     for x, y in POINTS:
-        assert namespace["f"](x, y) == sample(x, y, FLOAT)
+        assert f(x, y) == sample(x, y, FLOAT)
 
 
 def test_printed_c_equals_the_function_on_floats(tmp_path):

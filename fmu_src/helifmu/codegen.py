@@ -14,7 +14,9 @@ import re
 from dataclasses import dataclass
 
 _NAME = re.compile(r"\b[A-Za-z_]\w*\b")
-FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt}
+#: The functions generated code may call (the equations of motion, the traced control law).
+FUNCTIONS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "sqrt": math.sqrt, "asin": math.asin,
+             "atan2": math.atan2}
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,8 @@ import math
 from dataclasses import dataclass
 
 from .model import Coefficients
-from .trace import NAMESPACE, Trace
+from .codegen import compile_function
+from .trace import Trace
 from .variables import CONTROLLER, PARAMETERS, STATES
 
 #: Controller parameters that are not vehicle parameters: gains, limits, rotor torque models.
@@ -215,9 +216,7 @@ def _compiled_law():
            f"    {', '.join((*GAINS, *CONSTANT_NAMES))}, = P",
            *t.python(),
            f"    return ({', '.join(names[:-3])}), [{', '.join(names[-3:])}]"]
-    namespace = dict(NAMESPACE)
-    exec(compile("\n".join(src), "<helifmu.controller law>", "exec"), namespace)  # our own code
-    return namespace["law"]
+    return compile_function("\n".join(src), "law")
 
 
 _LAW = _compiled_law()

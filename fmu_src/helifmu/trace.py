@@ -3,7 +3,7 @@
 A function such as :func:`helifmu.controller.law` is called once with :class:`Node` values
 in place of numbers and a :class:`Trace` as ``ops``; every operation builds an expression
 node, and ``ops.let(name, value)`` records an assignment. The assignments are then printed
-as Python (:meth:`Trace.python`) or as C99 (:meth:`Trace.c`) from the same nodes, fully
+as Python (:meth:`Trace.python`, run with :func:`helifmu.codegen.compile_function`) or as C99 (:meth:`Trace.c`) from the same nodes, fully
 parenthesized, so that both evaluate the same IEEE operations in the same order.
 Standard library only: it runs inside the FMU.
 """
@@ -15,9 +15,6 @@ import math
 FUNCTIONS = {"sin": ("sin", "sin"), "cos": ("cos", "cos"), "tan": ("tan", "tan"),
              "asin": ("asin", "asin"), "atan2": ("atan2", "atan2"), "sqrt": ("sqrt", "sqrt"),
              "min": ("min", "fmin"), "max": ("max", "fmax")}
-#: What Python code printed by :meth:`Trace.python` needs in its namespace.
-NAMESPACE = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin,
-             "atan2": math.atan2, "sqrt": math.sqrt}
 
 
 def _node(x) -> "Node":
