@@ -27,10 +27,13 @@ def test_non_finite_value_is_an_error_naming_the_variable(instance, name, value)
     heli = instance()
     if HELICOPTER[name].causality == "input":
         heli.init()
+    else:
+        heli.slave.setupExperiment(startTime=0.0)
+        heli.slave.enterInitializationMode()   # where values can be set and read
     with pytest.raises(FMICallException) as e:
         heli.set(**{name: value})
     assert _status(e) == ERROR
-    assert any(m.startswith(f"{name} = ") and "finite" in m for m in _error_messages(heli)), heli.log
+    assert any(m.startswith(f"fmi2SetReal: {name} = ") and "finite" in m for m in _error_messages(heli)), heli.log
     assert all(math.isfinite(v) for v in heli.get(name))
 
 

@@ -51,9 +51,12 @@ def test_reset_returns_to_start_values(instance, helicopter_fmu):
     heli.slave.reset()
     from fmpy import read_model_description
     md = read_model_description(str(helicopter_fmu))
+    heli.slave.setupExperiment(startTime=0.0)
+    heli.slave.enterInitializationMode()   # values can be read from here on (FMI 2.0)
     for v in md.modelVariables:
         if v.start is not None:
             assert heli.get(v.name)[0] == float(v.start), v.name
+    heli.slave.reset()
     heli.init(**START, **FORCED)
     assert np.array_equal(fresh, _run(heli, 30))
 
@@ -101,9 +104,11 @@ def test_tolerance_from_setup_experiment_is_used(instance):
 
 def test_u7_follows_omega_before_and_after_initialization(instance):
     heli = instance()
+    heli.slave.setupExperiment(startTime=0.0)
+    heli.slave.enterInitializationMode()
     assert heli.get("u7") == [167.0]
     heli.set(omega_MR=150.0)
     assert heli.get("u7") == [150.0]
-    heli.init()
+    heli.slave.exitInitializationMode()
     heli.step(0.1)
     assert heli.get("u7", "q7") == [150.0, 15.0]

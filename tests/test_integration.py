@@ -65,19 +65,23 @@ def _libpython() -> str:
 
 
 def test_c_host_without_python(helicopter_fmu, c_host, tmp_path):
-    """A C program that does not link Python runs the FMU with libpython preloaded and
-    PYTHONHOME set, from a bare environment (the README's commands)."""
+    """A C program that does not link Python runs the FMU with libpython preloaded, from a
+    bare environment (the README's command): the runtime starts the interpreter and finds
+    its standard library beside the loaded libpython, no PYTHONHOME needed."""
     nm = subprocess.run(["nm", "-D", "--undefined-only", str(c_host.exe)], capture_output=True, text=True)
     assert "Py" not in nm.stdout
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix}
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython()}
     r = c_host.run(helicopter_fmu, tmp_path / "fmu", env)
     assert r.returncode == 0, r.stderr
     t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
     assert t == pytest.approx(1.0) and q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9)
     assert u3 == pytest.approx(-9.81, abs=1e-9)
-    assert "bad step status 3" in r.stdout  # fmi2Error through the shim
+    assert "bad step status 3" in r.stdout  # fmi2Error
     assert "communicationStepSize" in r.stderr
-    # Without the preload the pythonfmu library cannot resolve Python's symbols.
+    # A PYTHONHOME without a standard library is refused at fmi2Instantiate, not an abort.
+    r = c_host.run(helicopter_fmu, tmp_path / "fmu3", {**env, "PYTHONHOME": str(tmp_path)})
+    assert r.returncode == 3 and "has no standard library of Python" in r.stderr, r.stderr
+    # Without the preload the binary cannot resolve Python's symbols: the host's dlopen fails.
     env.pop("LD_PRELOAD")
     r = c_host.run(helicopter_fmu, tmp_path / "fmu2", env)
     assert r.returncode != 0 and "Py" in r.stderr
@@ -85,16 +89,14 @@ def test_c_host_without_python(helicopter_fmu, c_host, tmp_path):
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_c_host_exits_without_memory_errors(helicopter_fmu, c_host, tmp_path):
-    """pythonfmu 0.7.0 frees its interpreter state twice at process exit; the shim's exit
-    handler prevents it. valgrind finds no invalid access in the FMU's libraries."""
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONHOME": sys.base_prefix,
-           "PYTHONMALLOC": "malloc"}
+    """The runtime started the interpreter in a host that is not Python: valgrind finds no
+    invalid access in the FMU's binary, to the exit of the process."""
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONMALLOC": "malloc"}
     r = c_host.run(helicopter_fmu, tmp_path / "fmu", env,
                    prefix=["valgrind", "--leak-check=no", "--num-callers=30"], timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     records = re.split(r"\n==\d+== \n", r.stderr)  # valgrind separates its reports so
-    bad = [rec for rec in records if "Invalid" in rec
-           and ("pythonfmu-export" in rec or "Helicopter.so" in rec)]
+    bad = [rec for rec in records if "Invalid" in rec and "Helicopter.so" in rec]
     assert not bad, bad[0]
 
 
@@ -113,7 +115,7 @@ print("ok", helifmu.__version__)
 def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     """A process that imported a different (broken) helifmu still runs the bundled one,
     and two FMUs built from different code load in one process and each run their own."""
-    from helifmu.fmi import build as build_module
+    from helifmu.runtime import build as build_module
 
     fake = tmp_path / "fake"
     shutil.copytree(build_module.PACKAGE, fake / "helifmu")
@@ -126,9 +128,9 @@ def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     variables = moon / "helifmu" / "variables.py"
     variables.write_text(variables.read_text().replace('"g", "m/s2", 9.81', '"g", "m/s2", 1.62'))
     out = subprocess.run(
-        [sys.executable, "-c", "import sys; from helifmu.fmi import build as b; "
-         "from pathlib import Path; b.PACKAGE = Path(sys.argv[1]); "
-         "print(b.build_all(Path(sys.argv[2]), [\"Helicopter\"])[0])", str(moon / "helifmu"),
+        [sys.executable, "-c", "import sys; from helifmu.runtime import build as r; from helifmu.fmi import build as b; "
+         "from pathlib import Path; r.PACKAGE = Path(sys.argv[1]); "
+         "print(b.build_all(Path(sys.argv[2]), [\"Helicopter\"], kinds=(\"python\",))[0])", str(moon / "helifmu"),
          str(tmp_path / "moon_fmu")],
         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(moon)})
     assert out.returncode == 0, out.stderr
@@ -151,29 +153,33 @@ fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
 fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 
-def test_binaries_are_the_shim_in_front_of_pythonfmu(helicopter_fmu, tmp_path):
-    """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the model's
-    binary exports all FMI 2.0 co-simulation functions, pythonfmu's library lies beside it."""
+def test_binaries_export_fmi2_and_import_only_the_stable_python_abi(helicopter_fmu, tmp_path):
+    """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the binary (the
+    project's runtime, no pythonfmu) exports every FMI 2.0 co-simulation function and needs
+    of Python only the functions of runtime/pyapi.h: on Linux from the process, on Windows
+    from python3.dll, the stable ABI of any Python 3."""
     import zipfile
+
+    from helifmu.runtime.build import python_names
     with zipfile.ZipFile(helicopter_fmu) as z:
         names = set(z.namelist())
         z.extractall(tmp_path)
-    assert {"binaries/linux64/Helicopter.so", "binaries/linux64/pythonfmu-export.so"} <= names
-    nm = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "binaries/linux64/Helicopter.so")],
-                        capture_output=True, text=True, check=True).stdout
+    assert "binaries/linux64/Helicopter.so" in names and not any("pythonfmu" in n for n in names)
+    lib = str(tmp_path / "binaries/linux64/Helicopter.so")
+    nm = subprocess.run(["nm", "-D", "--defined-only", lib], capture_output=True, text=True, check=True).stdout
     assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm.splitlines()}
-    assert "Py" not in subprocess.run(["nm", "-D", "--undefined-only",
-                                       str(tmp_path / "binaries/linux64/Helicopter.so")],
-                                      capture_output=True, text=True).stdout
+    undefined = subprocess.run(["nm", "-D", "--undefined-only", lib], capture_output=True, text=True).stdout
+    python = {line.split()[-1] for line in undefined.splitlines() if line.split()[-1].startswith("Py")}
+    assert python == set(python_names()), python
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None:
         assert not os.environ.get("CI"), "CI must install MinGW-w64 (see .ci/run)"
-        pytest.skip("MinGW-w64 not installed: the win64 binary is pythonfmu's DLL alone")
-    assert "binaries/win64/pythonfmu-export.dll" in names
+        pytest.skip("MinGW-w64 not installed: no win64 binary")
     dump = subprocess.run([objdump, "-p", str(tmp_path / "binaries/win64/Helicopter.dll")],
                           capture_output=True, text=True, check=True).stdout
     assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
-    assert "python" not in dump.lower()
+    imported = {line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line}
+    assert imported == {"kernel32.dll", "msvcrt.dll", "python3.dll"}, imported
 
 
 def test_repeated_simulations_in_one_process(helicopter_fmu):

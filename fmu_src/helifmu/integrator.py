@@ -14,6 +14,7 @@ import math
 import re
 
 from .codegen import Equations, compile_namespace
+from .model import MESSAGE_MAX_STEPS, MESSAGE_STEP_FLOOR
 
 # Butcher tableau of DOPRI5.
 A21 = 1 / 5
@@ -61,7 +62,7 @@ def step_function(eq: Equations):
 
     ``step(y, a, h, rtol, atol, f) -> (z, l, err)``: from y with ``a = rhs(y, f)``, the
     solution z after h, ``l = rhs(z, f)`` (first same as last) and the RMS error scaled by
-    ``atol + rtol * max(|y|, |z|)``. Straight-line code: no loops, no calls but sin/cos,
+    ``atol + rtol * max(|y|, |z|)``, infinite where z or l is not finite. Straight-line code: no loops, no calls but sin/cos,
     coefficients as literals, stage values only for the states the equations read, and
     states whose derivative is another state (q1' = u1 ...) advanced by the second-order
     weights of :func:`_second_order_weights` instead of their own stages. The generator's
@@ -119,6 +120,10 @@ def step_function(eq: Equations):
                 f"    _q = _z{i} if _z{i} >= 0.0 else -_z{i}",
                 f"    _w{i} = ({error}) / (atol + rtol * (_p if _p > _q else _q))"]
     src.append("    _err = sqrt((" + " + ".join(f"_w{i} * _w{i}" for i in range(n)) + f") / {n})")
+    # A solution or derivative that is not finite is rejected (error inf), as the C
+    # integrator does: x - x is 0 for every finite x and nan otherwise, and never overflows.
+    src.append("    _fin = " + " + ".join(f"(_{a}{i} - _{a}{i})" for a in ("z", "kl") for i in range(n)))
+    src.append("    _err = _err if _fin == 0.0 else 1e999")
     src.append(f"    return [{', '.join(f'_z{i}' for i in range(n))}], "
                f"[{', '.join(f'_kl{i}' for i in range(n))}], _err")
     # Two entries to the same body: step(.., h, ..) multiplies the tableau by h itself;
@@ -228,8 +233,8 @@ class DormandPrince:
         if k1 is None:
             try:
                 k1 = rhs(y, f)
-            except (ArithmeticError, ValueError) as e:
-                raise IntegrationError(f"right-hand side failed at t = {t0!r}: {e}") from None
+            except (ArithmeticError, ValueError):  # as the C integrator: no step can be taken
+                raise IntegrationError(MESSAGE_STEP_FLOOR) from None
         h = self.h if self.h is not None else self._initial_step(rhs, f, y, k1, span)
         fac_max = FAC_MAX
         rtol, atol, scaled_step = self.rtol, self.atol, step.scaled_step
@@ -270,7 +275,5 @@ class DormandPrince:
                 fac_max = 1.0
                 h_min = 1e-14 * max(abs(t0), abs(t1), 1.0)
                 if h < h_min:
-                    raise IntegrationError(
-                        f"step size {h:.3g} s fell below {h_min:.3g} s at t = {t!r} "
-                        "(the solution is too stiff or not finite)")
-        raise IntegrationError(f"{self.max_steps} steps did not reach t = {t1!r} from t = {t0!r}")
+                    raise IntegrationError(MESSAGE_STEP_FLOOR)
+        raise IntegrationError(MESSAGE_MAX_STEPS % self.max_steps)

@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2Discard
 
 from .ssp import System, read_ssp
 
@@ -46,6 +47,7 @@ class Result:
     values: dict[str, np.ndarray]
     wall_time: float
     step_times: dict[str, float] | None = None   # wall time in each component's doStep
+    stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -70,6 +72,7 @@ class _Component:
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
         self.values: list[float] = []
+        self.phase = "new"  # new, instantiated, initialized: what the cleanup must undo
         self.sources: list[tuple[int, list[int]]] = []  # (component index, output indices)
         self.input_vrs: list[int] = []
 
@@ -131,9 +134,14 @@ class Master:
             try:
                 return self._simulate(comps, start, h, n_steps, progress)
             finally:
-                for c in comps:
-                    c.slave.terminate()
-                    c.slave.freeInstance()
+                for c in comps:   # as far as each got; an error here must not hide the first
+                    try:
+                        if c.phase == "initialized":
+                            c.slave.terminate()
+                    except FMICallException:
+                        pass
+                    if c.phase != "new":
+                        c.slave.freeInstance()
                 shutil.rmtree(work, ignore_errors=True)
 
     def _wire(self, comps):
@@ -171,6 +179,7 @@ class Master:
         self._wire(comps)
         for c in comps:
             c.slave.instantiate()
+            c.phase = "instantiated"
             c.slave.setupExperiment(tolerance=self.tolerance, startTime=start)
         self._apply_parameters(comps)
         for c in comps:
@@ -182,6 +191,7 @@ class Master:
                     other.read_outputs()
                 self._transfer(c, comps)
             c.slave.exitInitializationMode()
+            c.phase = "initialized"
         for c in comps:
             c.read_outputs()
         names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
@@ -192,33 +202,42 @@ class Master:
         jacobi_started = self.initial_exchange
         clock = _time.perf_counter
         spent = [0.0] * len(comps)
+        stopped, done = None, n_steps
         for k in range(n_steps):
             t = start + k * h
-            if gauss_seidel:
-                for i, c in enumerate(comps):
-                    self._transfer(c, comps)
-                    t0 = clock()
-                    c.slave.doStep(t, h)
-                    spent[i] += clock() - t0
-                    c.read_outputs()
-            else:
-                if jacobi_started:
-                    for c in comps:
+            try:
+                if gauss_seidel:
+                    for i, c in enumerate(comps):
                         self._transfer(c, comps)
-                jacobi_started = True
-                for i, c in enumerate(comps):
-                    t0 = clock()
-                    c.slave.doStep(t, h)
-                    spent[i] += clock() - t0
-                for c in comps:
-                    c.read_outputs()
+                        t0 = clock()
+                        c.slave.doStep(t, h)
+                        spent[i] += clock() - t0
+                        c.read_outputs()
+                else:
+                    if jacobi_started:
+                        for c in comps:
+                            self._transfer(c, comps)
+                    jacobi_started = True
+                    for i, c in enumerate(comps):
+                        t0 = clock()
+                        c.slave.doStep(t, h)
+                        spent[i] += clock() - t0
+                    for c in comps:
+                        c.read_outputs()
+            except FMICallException as e:
+                if e.status != fmi2Discard:
+                    raise
+                # an FMU refused the step (its log says why): the run ends at t, cleanly
+                stopped = f"{c.name} refused the step from t = {t!r} s (fmi2Discard): the run ends there"
+                done = k
+                break
             rows[k + 1] = [v for c in comps for v in c.values]
             if bar:
                 bar.update(k + 1, t + h)
         if bar:
             bar.close()
-        return Result(times, {n: rows[:, i] for i, n in enumerate(names)},
-                      _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)})
+        return Result(times[:done + 1], {n: rows[:done + 1, i] for i, n in enumerate(names)},
+                      _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)}, stopped)
 
 
 class _Progress:
@@ -319,10 +338,12 @@ def main(argv=None) -> int:
     result.to_csv(out)
     png = plot(result, args.plot or out.with_suffix(".png"),
                f"{name.with_suffix('')}, {args.ordering}, step {args.step_size} s")
+    if result.stopped:
+        print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
     span = result.time[-1] - result.time[0]
     print(f"{len(result.time) - 1} steps of {args.step_size} s in {result.wall_time:.2f} s wall "
           f"time ({span / result.wall_time:.0f}x real time)\nresults: {out}\nplot:    {png}")
-    return 0
+    return 1 if result.stopped else 0
 
 
 if __name__ == "__main__":

@@ -13,12 +13,13 @@ This is what the FMU's slave runs, and what tests and tools call without FMI::
 """
 from __future__ import annotations
 
+import functools
 import math
 
 from .codegen import rhs_function
 from .integrator import DormandPrince, IntegrationError, step_function
-from .model import SINGULARITY_COS, Coefficients, bound_equations
-from .variables import DEFAULTS, STATES
+from .model import MESSAGE_AT_SINGULARITY, MESSAGE_SINGULARITY, SINGULARITY_COS, Coefficients, bound_equations
+from .variables import DEFAULTS, PARAMETERS, STATES
 
 _Q5 = STATES.index("q5")
 
@@ -30,9 +31,18 @@ class SingularityError(IntegrationError):
 def _guard(y_old, y_new):
     c_old, c_new = math.cos(y_old[_Q5]), math.cos(y_new[_Q5])
     if abs(c_new) < SINGULARITY_COS or (c_old > 0.0) != (c_new > 0.0):
-        raise SingularityError(
-            f"pitch q5 = {y_new[_Q5]:.9g} rad reached the body-123 singularity "
-            f"(|cos q5| < {SINGULARITY_COS:g}): the kinematic equations (14) divide by cos q5")
+        raise SingularityError(MESSAGE_SINGULARITY % (y_new[_Q5], SINGULARITY_COS))
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled(derivation: str, values: tuple):
+    """The coefficients and the generated rhs and step for the parameter *values* (in the
+    order of PARAMETERS): generated once per parameter set (milliseconds), so that a new
+    model, a restored FMU state or a reset instance costs microseconds."""
+    params = dict(zip(PARAMETERS, values))
+    coefficients = Coefficients.from_parameters(**params)
+    equations = bound_equations(params, derivation)
+    return coefficients, rhs_function(equations), step_function(equations)
 
 
 class HelicopterModel:
@@ -59,10 +69,9 @@ class HelicopterModel:
 
     def __init__(self, tolerance: float = 1e-6, derivation: str = "kane", **params: float):
         self.params = {**DEFAULTS, **params}
-        self.coefficients = Coefficients.from_parameters(**self.params)
-        equations = bound_equations(self.params, derivation)
-        self.rhs = rhs_function(equations)
-        self._step = step_function(equations)
+        Coefficients.from_parameters(**self.params)  # checked before anything is cached
+        self.coefficients, self.rhs, self._step = _compiled(
+            derivation, tuple(float(self.params[n]) for n in PARAMETERS))
         self._inputs: list | None = None
         self._omega = self.coefficients.omega_MR
         self.integrator = DormandPrince(tolerance)
@@ -81,8 +90,7 @@ class HelicopterModel:
                 self.x[STATES.index(name)] = float(value)
         c5 = math.cos(self.x[_Q5])
         if abs(c5) < SINGULARITY_COS:
-            raise SingularityError(f"q5 = {self.x[_Q5]!r} rad is at the body-123 singularity "
-                                   f"(|cos q5| < {SINGULARITY_COS:g})")
+            raise SingularityError(MESSAGE_AT_SINGULARITY % (repr(self.x[_Q5]), SINGULARITY_COS))
 
     def get(self, name: str) -> float:
         """Value of a state by name; ``u7`` is omega_MR (constraint (15))."""
@@ -118,8 +126,9 @@ class HelicopterModel:
     def advance(self, h: float, f: list, t0: float) -> None:
         """:meth:`step` for a caller that owns *f* (a new list of 6 floats) and gives t0."""
         integ = self.integrator
-        # First same as last: reuse the previous step's final derivative if nothing changed.
-        k1 = integ.k_last if (f == self._inputs and self.x is self._x_last) else None
+        # First same as last: reuse the previous step's final derivative if neither the
+        # inputs nor the state changed since (compared by value: a caller may set x anew).
+        k1 = integ.k_last if (f == self._inputs and self.x == self._x_last) else None
         self._inputs = f
         h_saved = integ.h
         try:

@@ -1,44 +1,90 @@
-"""Complete pythonfmu's modelDescription.xml from the variable table.
+"""modelDescription.xml (FMI 2.0 co-simulation) of every FMU, from its variable table.
 
-pythonfmu 0.7.0 writes no units, no ``dependencies`` and no InitialUnknowns. This adds
-UnitDefinitions and each variable's unit, and rebuilds ModelStructure: every output with
-``dependencies=""`` (no direct feedthrough, so a master sees no algebraic loop) and every
-calculated output in InitialUnknowns with the variables it is computed from.
+One writer for both kinds: the variables with their units (UnitDefinitions), the
+capabilities that the runtime (``runtime/fmu.c``) has, the log categories it uses, the
+default experiment, and ModelStructure: every output with ``dependencies=""`` (no direct
+feedthrough: a master sees no algebraic loop) and every calculated output in InitialUnknowns
+with the variables it is computed from. The GUID is a hash of the FMU's contents, so that
+the same sources give the same FMU.
 """
 from __future__ import annotations
 
-from xml.etree.ElementTree import Element, SubElement
+import hashlib
+import uuid
+from xml.dom.minidom import parseString
+from xml.etree.ElementTree import Element, SubElement, tostring
 
+from .. import __version__
 from ..variables import UNITS, Table
 
+#: The default experiment of every FMU: (startTime, stopTime, stepSize, tolerance).
+DEFAULT_EXPERIMENT = (0.0, 10.0, 0.01, 1e-6)
+#: The categories of the runtime's log messages (one per status).
+LOG_CATEGORIES = (("logStatusWarning", "Messages with status fmi2Warning"),
+                  ("logStatusDiscard", "Messages with status fmi2Discard: why a step was refused"),
+                  ("logStatusError", "Messages with status fmi2Error: the refused call and the rule"),
+                  ("logStatusFatal", "Messages with status fmi2Fatal"))
 
-def complete_model_description(root: Element, table: Table) -> Element:
-    """Add units and a complete ModelStructure to *root* (an ``fmiModelDescription``)."""
-    used = []
-    for sv in root.find("ModelVariables"):
-        var = table[sv.get("name")]
-        real = sv.find("Real")
-        real.set("unit", var.unit)
-        if var.unit not in used:
-            used.append(var.unit)
 
-    units = Element("UnitDefinitions")
-    for name in used:
-        SubElement(SubElement(units, "Unit", name=name), "BaseUnit",
-                   {k: str(e) for k, e in UNITS[name].items()})
-    root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+def _number(x: float) -> str:
+    return repr(float(x))
 
-    structure = root.find("ModelStructure")
-    for child in list(structure):
-        structure.remove(child)
+
+def model_description(name: str, table: Table, description: str, guid: str, generator: str,
+                      source_files=("fmu.c",)) -> bytes:
+    """The XML of the FMU *name*; *generator* completes ``generationTool``."""
+    start, stop, step, tolerance = DEFAULT_EXPERIMENT
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
+        "author": "helifmu developers", "version": __version__, "license": "MIT",
+        "generationTool": f"helifmu {__version__} ({generator})", "variableNamingConvention": "flat",
+        "numberOfEventIndicators": "0"})
+    cs = SubElement(root, "CoSimulation", {
+        "modelIdentifier": name, "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
+        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false"})
+    if source_files:
+        files = SubElement(cs, "SourceFiles")
+        for f in source_files:
+            SubElement(files, "File", name=f)
+    units = SubElement(root, "UnitDefinitions")
+    for unit in dict.fromkeys(v.unit for v in table):
+        SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
+    categories = SubElement(root, "LogCategories")
+    for category, text in LOG_CATEGORIES:
+        SubElement(categories, "Category", name=category, description=text)
+    SubElement(root, "DefaultExperiment", startTime=_number(start), stopTime=_number(stop),
+               stepSize=_number(step), tolerance=_number(tolerance))
+    variables = SubElement(root, "ModelVariables")
+    for vr, v in enumerate(table):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
+                 "causality": v.causality, "variability": v.variability}
+        if v.initial:
+            attrs["initial"] = v.initial
+        real = {"unit": v.unit}
+        if v.start is not None:
+            real = {"start": _number(v.start), **real}
+        SubElement(SubElement(variables, "ScalarVariable", attrs), "Real", real)
+    structure = SubElement(root, "ModelStructure")
     outputs = SubElement(structure, "Outputs")
-    initial = [(i, v) for i, v in enumerate(table, 1) if v.causality == "output" and v.initial != "exact"]
     for i, v in enumerate(table, 1):
         if v.causality == "output":
             SubElement(outputs, "Unknown", index=str(i), dependencies="")
+    initial = [(i, v) for i, v in enumerate(table, 1) if v.causality == "output" and v.initial != "exact"]
     if initial:
         unknowns = SubElement(structure, "InitialUnknowns")
         for i, v in initial:
-            deps = " ".join(str(table.vr(n) + 1) for n in v.depends_on)
-            SubElement(unknowns, "Unknown", index=str(i), dependencies=deps)
-    return root
+            SubElement(unknowns, "Unknown", index=str(i),
+                       dependencies=" ".join(str(table.vr(n) + 1) for n in v.depends_on))
+    return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def content_guid(*parts: bytes) -> str:
+    """A GUID from the FMU's contents (its description without the GUID, its sources)."""
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(hashlib.sha256(part).digest())
+    return "{" + str(uuid.UUID(bytes=h.digest()[:16], version=4)) + "}"

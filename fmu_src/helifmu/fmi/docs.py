@@ -80,15 +80,34 @@ def sections_for(model: str):
     if model in ("Helicopter", "HelicopterNE"):
         return HELICOPTER_SECTIONS
     from .. import controller
-    from . import loop_slaves
+    from . import hooks
+    timing = ("Timing", "<p>Sampled at the start of each communication step and held over it "
+              "(<code>dependencies=\"\"</code>): after doStep(t, h) the Controller outputs the commands "
+              "computed from its inputs at t, for the Helicopter's step from t to t + h; the References "
+              "output the values at t + h.</p>")
     if model == "Controller":
-        return (("Control law", _pre(controller.__doc__)), ("Timing", _pre(loop_slaves.__doc__)),
+        return (("Control law", _pre(controller.__doc__)), timing,
                 ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A gain or limit "
-                 "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode.</p>"))
-    return (("Data", _pre(loop_slaves.ReferencesSlave.__doc__)), ("Timing", _pre(loop_slaves.__doc__)))
+                 "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode, or "
+                 "when it is tuned (the old value is kept).</p>"))
+    return (("Data", _pre(hooks.ReferencesHooks.__doc__)), timing)
 
 
-def index_html(model_name: str, description: str, table: Table = HELICOPTER, sections=None) -> str:
+#: What a host needs, by kind of FMU.
+HOST = {
+    "python": """<p>This FMU runs Python code: the host needs a Python 3 interpreter (standard library
+only). A host that is itself a Python process (fmpy, ecospy, libcosimpy) needs nothing more. Any
+other host must load libpython before the FMU (on Linux:
+<code>LD_PRELOAD=/path/to/libpython3.X.so</code>); the FMU then finds that Python's standard
+library beside it (or through <code>PYTHONHOME</code>). On Windows <code>python3.dll</code> must be
+on <code>PATH</code>.</p>""",
+    "native": """<p>None: the binaries are C99 and need no Python; <code>sources/</code> builds
+them for another platform.</p>""",
+}
+
+
+def index_html(model_name: str, description: str, table: Table = HELICOPTER, sections=None,
+               kind: str = "python") -> str:
     """The FMU's ``documentation/index.html``."""
     e = html.escape
     rows = "\n".join(
@@ -109,9 +128,7 @@ def index_html(model_name: str, description: str, table: Table = HELICOPTER, sec
 {rows}
 </table>
 <h2>Host requirements</h2>
-<p>This FMU runs Python code: the host needs a Python 3 interpreter (standard library only).
-A host that is not itself Python must load libpython first (on Linux:
-<code>LD_PRELOAD=/path/to/libpython3.X.so</code>) and may need <code>PYTHONHOME</code>.</p>
+{HOST[kind]}
 </body></html>
 """
 

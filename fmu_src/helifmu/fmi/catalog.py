@@ -1,0 +1,90 @@
+"""The FMUs of the project, one descriptor each: what every build, test and CI step loops over.
+
+A :class:`Model` names the model's variable table, its Python hooks (the Python FMU) and, if
+it has a native twin, the hand-written C hooks; its ``model.h`` comes from
+:mod:`helifmu.runtime.model_h`. Each model is built in the kinds :attr:`Model.kinds`:
+``python`` (``models/<name>.fmu``: the runtime in C calling the bundled Python code) and
+``native`` (``models/native/<name>.fmu``: C only).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..variables import CONTROLLER, HELICOPTER, REFERENCES, Table
+
+REPO = Path(__file__).resolve().parents[3]
+#: Data files bundled by default (``build_fmu.py --references`` overrides them).
+DEFAULT_DATA = {"references": REPO / "models" / "references.csv"}
+
+
+@dataclass(frozen=True)
+class Model:
+    """One FMU model.
+
+    Parameters
+    ----------
+    name : str
+        The modelIdentifier (and the FMU's file name).
+    table : Table
+        Its variables (:mod:`helifmu.variables`).
+    description : str
+        One sentence: the FMU's description.
+    hooks : str
+        The class of :mod:`helifmu.fmi.hooks` that the Python FMU runs.
+    header : str
+        The function of :mod:`helifmu.runtime.model_h` that writes its ``model.h``.
+    native : tuple of str
+        The hand-written C hooks of the native twin (``runtime/``); empty: no native twin.
+    data : tuple of (str, str)
+        ``(option, file name in resources/)`` of the data files it bundles.
+    options : dict
+        Keyword arguments of *header* (the derivation of the Helicopter, say).
+    """
+
+    name: str
+    table: Table
+    description: str
+    hooks: str
+    header: str
+    native: tuple[str, ...] = ()
+    data: tuple[tuple[str, str], ...] = ()
+    options: dict = field(default_factory=dict)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return ("python", "native") if self.native else ("python",)
+
+    def hooks_class(self):
+        from . import hooks
+        return getattr(hooks, self.hooks)
+
+
+MODELS = {m.name: m for m in (
+    Model("Helicopter", HELICOPTER,
+          "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and constant-speed "
+          "main rotor, Kane's method, eqs. (14) and (34)",
+          "HelicopterHooks", "helicopter", ("helicopter.h", "dopri5.h"), options={"derivation": "kane"}),
+    Model("HelicopterNE", HELICOPTER,
+          "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
+          "by Newton-Euler (the paper's comparison, section 3.4)",
+          "HelicopterNEHooks", "helicopter", options={"derivation": "newton_euler"}),
+    Model("Controller", CONTROLLER,
+          "Nonlinear flight controller for the Helicopter FMU: position loops with integral action, "
+          "attitude loop inverting eq. (34) with the rotor's gyroscopic terms, yaw through the tail rotor",
+          "ControllerHooks", "controller", ("controller.h",)),
+    Model("References", REFERENCES,
+          "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
+          "ReferencesHooks", "references", ("references.h",), data=(("references", "references.csv"),)),
+)}
+
+
+def every_fmu() -> list[tuple[Model, str]]:
+    """Every (model, kind) the build writes: the seven FMUs."""
+    return [(m, kind) for m in MODELS.values() for kind in m.kinds]
+
+
+def fmu_path(out_dir: Path, model: Model | str, kind: str) -> Path:
+    """Where the build writes the FMU of *model* in *kind* under *out_dir*."""
+    name = model if isinstance(model, str) else model.name
+    return Path(out_dir) / ("native" if kind == "native" else "") / f"{name}.fmu"

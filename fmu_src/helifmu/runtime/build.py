@@ -1,0 +1,135 @@
+"""Build one FMU of a :class:`helifmu.fmi.catalog.Model` in one kind (build time only).
+
+Both kinds are ``fmu.c`` with the model's generated ``model.h``: the native kind with its
+hand-written C hooks, the Python kind with ``python.h`` and the ``helifmu`` package in
+``resources/``. Each is compiled for linux64 with the system C compiler and for win64 with
+MinGW-w64 where installed, and ships its C sources in ``sources/`` (listed in the
+modelDescription, so that ``fmpy compile`` or another importer builds it for its platform).
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+PACKAGE = HERE.parent
+#: The C of every FMU, and what the Python kind adds.
+RUNTIME = ("fmu.c",)
+PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")
+FLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-unused-parameter", "-Wno-format-truncation", "-Werror")
+_PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
+
+
+def python_names() -> list[str]:
+    """The functions of CPython's stable ABI that ``pyapi.h`` declares."""
+    return re.findall(r"^PYAPI [^(]*?\b(\w+)\(", (HERE / "pyapi.h").read_text(), re.M)
+
+
+def package_files() -> list[Path]:
+    """The files of the helifmu package that a Python FMU bundles."""
+    return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def source_tag() -> str:
+    """Hash of the bundled package: the private module name of a Python FMU's code."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for p in package_files():
+        h.update(str(p.relative_to(PACKAGE)).encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _header(model, kind: str, guid: str, data: dict) -> str:
+    from ..fmi.description import DEFAULT_EXPERIMENT
+    from ..fmi.hooks import read_references
+    from . import model_h
+
+    tolerance = DEFAULT_EXPERIMENT[3]
+    python = (model.hooks, source_tag(), model.hooks_class().n_internal) if kind == "python" else None
+    make = getattr(model_h, model.header)
+    if model.header == "references":
+        csv = Path(data["references"])
+        times, rows = read_references(csv) if kind == "native" else ((), ())
+        return make(kind, model.name, guid, tolerance, times, rows, csv.name, python=python)
+    return make(kind, model.name, guid, tolerance, python=python, **model.options)
+
+
+def _python_import_library(work: Path, dlltool: str) -> Path:
+    """An import library of python3.dll (the stable ABI) for the functions of pyapi.h."""
+    definition = work / "python3.def"
+    definition.write_text("LIBRARY python3.dll\nEXPORTS\n" + "".join(f"    {n}\n" for n in python_names()))
+    lib = work / "libpython3.a"
+    subprocess.run([dlltool, "-d", str(definition), "-l", str(lib), "-D", "python3.dll"], check=True)
+    return lib
+
+
+def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: Path, compilers: dict) -> dict:
+    """``{archive path: file}`` of the binaries of *name* compiled from *src*."""
+    binaries = {}
+    common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / "fmu.c")]
+    if sys.platform.startswith("linux") and shutil.which("cc"):
+        out = work / f"{name}.so"
+        # a Python FMU leaves CPython's symbols to the process (a Python host, or a preloaded libpython)
+        subprocess.run(["cc", "-shared", "-fPIC", *common, "-o", str(out), "-lm", "-ldl", "-lpthread"], check=True)
+        binaries[f"binaries/linux64/{name}.so"] = out
+    mingw = compilers.get("win64")
+    if mingw:
+        out = work / f"{name}.dll"
+        libs = []
+        if kind == "python":
+            dlltool = shutil.which("x86_64-w64-mingw32-dlltool")
+            if not dlltool:
+                raise RuntimeError("MinGW-w64's dlltool is needed for the win64 binary of a Python FMU")
+            libs = [str(_python_import_library(work, dlltool))]
+        subprocess.run([mingw, "-shared", *common, "-o", str(out), "-static-libgcc", *libs], check=True)
+        binaries[f"binaries/win64/{name}.dll"] = out
+    return binaries
+
+
+def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compilers: dict, data: dict) -> Path:
+    """Write the FMU of *model* (:class:`helifmu.fmi.catalog.Model`) in *kind* to *out*."""
+    from ..fmi.description import content_guid, model_description
+    from ..fmi.docs import index_html
+
+    stage = work / f"{model.name}_{kind}"
+    src = stage / "sources"
+    src.mkdir(parents=True)
+    c_files = (*RUNTIME, *(PYTHON_RUNTIME if kind == "python" else model.native))
+    for f in c_files:
+        shutil.copy(HERE / f, src / f)
+    resources = {}
+    if kind == "python":
+        root = stage / "resources"
+        shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
+        for option, file_name in model.data:
+            shutil.copy(data[option], root / file_name)
+        model.hooks_class()(str(root))  # a bad data file fails the build, not the FMU
+        resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
+    generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
+    description = model.description + (" (native C99)" if kind == "native" else "")
+    # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
+    parts = [model_description(model.name, model.table, description, _PLACEHOLDER_GUID, generator),
+             _header(model, kind, _PLACEHOLDER_GUID, data).encode(),
+             *((HERE / f).read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
+    guid = content_guid(*parts)
+    (src / "model.h").write_text(_header(model, kind, guid, data))
+    xml = model_description(model.name, model.table, description, guid, generator)
+    binaries = compile_binaries(model.name, kind, src, stage, fmi_headers, compilers)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", xml)
+        for arc, path in binaries.items():
+            z.write(path, arc)
+        for f in sorted(src.iterdir()):
+            z.write(f, f"sources/{f.name}")
+        for arc, path in resources.items():
+            z.write(path, arc)
+        z.writestr("documentation/index.html", index_html(model.name, description, model.table, kind=kind))
+    tmp.replace(out)
+    return out

@@ -1,0 +1,62 @@
+/*
+ * The native Controller's hooks for fmu.c: sampled at the start of each communication step
+ * and held over it, as helifmu/fmi/hooks.py. Included by the generated model.h after
+ * model_constants and control_law.
+ */
+static int native_model; /* the hooks keep nothing outside State */
+
+static void *model_instantiate(const char *resources, char *msg, size_t n)
+{
+    (void)resources; (void)msg; (void)n;
+    return &native_model;
+}
+
+static void model_free(void *m) { (void)m; }
+
+static void model_update_calculated(void *m, double *v) { (void)m; (void)v; }
+
+static void model_started(void *m, double *v, double *w, double start) { (void)m; (void)v; (void)w; (void)start; }
+
+static void command(double *v, double *w, double h, int advance)
+{
+    double out[N_LAW];
+    control_law(v, w, h, out);
+    for (int i = 0; i < N_COMMANDS; i++)
+        v[COMMAND_VR[i]] = out[i];
+    if (advance)
+        for (int i = 0; i < N_XI; i++)
+            w[i] = out[N_LAW - N_XI + i];
+}
+
+static int model_initialize(void *m, double *v, double *w, double tol, char *msg, size_t n)
+{
+    (void)m; (void)tol; (void)msg; (void)n;
+    model_constants(v, w + N_XI);
+    for (int i = 0; i < N_XI; i++)
+        w[i] = 0.0;
+    command(v, w, 0.0, 0);
+    return 1;
+}
+
+static int model_tuned(void *m, const double *v, double *w, char *msg, size_t n)
+{
+    (void)m; (void)msg; (void)n;
+    model_constants(v, w + N_XI);
+    return 1;
+}
+
+/* The constants are not taken from a state: they are computed again from its parameters. */
+static int model_restored(void *m, double *v, double *w, int phase, double tol, char *msg, size_t n)
+{
+    (void)m; (void)tol; (void)msg; (void)n;
+    if (phase & (STEP_COMPLETE | STEP_FAILED | TERMINATED))
+        model_constants(v, w + N_XI);
+    return 1;
+}
+
+static int model_do_step(void *m, double *v, double *w, double t, double h, double tol, char *msg, size_t n)
+{
+    (void)m; (void)t; (void)tol; (void)msg; (void)n;
+    command(v, w, h, 1);
+    return 1;
+}

@@ -1,0 +1,322 @@
+/*
+ * The hooks of the Python FMUs for fmu.c: each forwards to the model's Python object, an
+ * instance of a class of helifmu.fmi.hooks (PY_CLASS), loaded from the helifmu package in
+ * the FMU's resources/ under the private module name _helifmu_<PY_TAG>. The object owns two
+ * bytearrays, _v and _w (N_VARS and N_INTERNAL doubles): before a hook the runtime copies the
+ * instance's v and w into them, after a hook that succeeded it copies them back, so that
+ * Python never holds a pointer into C memory and a hook that fails changes nothing.
+ *
+ * A hook returns "" (done) or a message (refused, or for do_step a discarded step). A Python
+ * exception is caught here, reported as an internal error with its type and text, and
+ * cleared: it never reaches the host and never leaves the interpreter in an error state.
+ *
+ * The interpreter: the host's, when the host is a Python process (fmpy, ecospy, libcosimpy);
+ * else it is started once per process, its home found beside the loaded libpython (or
+ * PYTHONHOME), and the GIL released; every hook takes the GIL for its call
+ * (PyGILState_Ensure), from whatever thread the host calls.
+ */
+#include "pyapi.h"
+#include "uri.h"
+
+#ifdef _WIN32
+static INIT_ONCE python_once = INIT_ONCE_STATIC_INIT;
+#else
+#include <dlfcn.h>
+#include <unistd.h>
+static pthread_once_t python_once = PTHREAD_ONCE_INIT;
+#endif
+
+typedef struct {
+    PyObject *obj; /* the model's Python object */
+    PyObject *v;   /* its bytearrays */
+    PyObject *w;
+} PyModel;
+
+/* load(resources, tag, cls): the model object, from the package bundled in resources/;
+   a package cached from an extraction of this FMU that is gone is loaded again. */
+static const char BOOT[] =
+    "import importlib, importlib.util, os, sys\n"
+    "def load(resources, tag, cls):\n"
+    "    name = '_helifmu_' + tag\n"
+    "    module = sys.modules.get(name)\n"
+    "    if module is not None and not os.path.isdir(module.__path__[0]):\n"
+    "        for key in [k for k in sys.modules if k == name or k.startswith(name + '.')]:\n"
+    "            del sys.modules[key]\n"
+    "        module = None\n"
+    "    if module is None:\n"
+    "        root = os.path.join(resources, 'helifmu')\n"
+    "        init = os.path.join(root, '__init__.py')\n"
+    "        if not os.path.isfile(init):\n"
+    "            raise FileNotFoundError('no helifmu package in the resources folder ' + resources)\n"
+    "        spec = importlib.util.spec_from_file_location(name, init, submodule_search_locations=[root])\n"
+    "        module = importlib.util.module_from_spec(spec)\n"
+    "        sys.modules[name] = module\n"
+    "        try:\n"
+    "            spec.loader.exec_module(module)\n"
+    "        except BaseException:\n"
+    "            del sys.modules[name]\n"
+    "            raise\n"
+    "    return getattr(importlib.import_module(name + '.fmi.hooks'), cls)(resources)\n";
+
+static PyObject *boot_load;       /* BOOT's load, once per process */
+static char python_error[600];    /* why the interpreter could not be had, if so */
+
+/* "<Type>: <text>" of the pending exception, which is cleared. */
+static void describe_exception(const char *what, char *msg, size_t n)
+{
+    PyObject *type = NULL, *value = NULL, *tb = NULL, *name = NULL, *text = NULL;
+    const char *type_name = "unknown exception", *value_text = "";
+    PyErr_Fetch(&type, &value, &tb);
+    if (type && (name = PyObject_GetAttrString(type, "__name__")) != NULL)
+        type_name = PyUnicode_AsUTF8AndSize(name, NULL);
+    if (value && (text = PyObject_Str(value)) != NULL)
+        value_text = PyUnicode_AsUTF8AndSize(text, NULL);
+    snprintf(msg, n, "%s: %s: %s", what, type_name ? type_name : "?", value_text ? value_text : "?");
+    PyErr_Clear();
+    if (name) Py_DecRef(name);
+    if (text) Py_DecRef(text);
+    if (type) Py_DecRef(type);
+    if (value) Py_DecRef(value);
+    if (tb) Py_DecRef(tb);
+}
+
+#ifndef _WIN32
+/* Outside a Python process: tell the interpreter its home, the prefix of the libpython
+   that is loaded (PYTHONHOME if set), found by its standard library's landmark os.py; 0 and
+   a message when there is none (Py_InitializeEx would abort the host). */
+static int find_home(char *msg, size_t n)
+{
+    static char home[4096];
+    static wchar_t *whome;
+    char version[16] = "", landmark[4200];
+    const char *base, *env = getenv("PYTHONHOME");
+    Dl_info info;
+    void (*set_home)(const wchar_t *);
+    size_t len;
+    if (!dladdr((void *)&Py_IsInitialized, &info) || !info.dli_fname)
+        return 1; /* not from a shared library: leave it to Python */
+    base = strrchr(info.dli_fname, '/');
+    base = base ? base + 1 : info.dli_fname;
+    if (sscanf(base, "libpython%15[0-9.]", version) != 1)
+        return 1;
+    len = strlen(version);
+    while (len && version[len - 1] == '.')
+        version[--len] = '\0';
+    if (env && *env) {
+        snprintf(landmark, sizeof landmark, "%s/lib/python%s/os.py", env, version);
+        if (access(landmark, R_OK) != 0) {
+            snprintf(msg, n, "PYTHONHOME = %.300s has no standard library of Python %s (%s)", env, version,
+                     "lib/python" "X.Y/os.py");
+            return 0;
+        }
+        return 1;
+    }
+    strncpy(home, info.dli_fname, sizeof home - 1);
+    for (int up = 0; up < 4; up++) {
+        char *slash = strrchr(home, '/');
+        if (!slash)
+            break;
+        *slash = '\0';
+        snprintf(landmark, sizeof landmark, "%s/lib/python%s/os.py", home[0] ? home : "", version);
+        if (access(landmark, R_OK) == 0) {
+            *(void **)&set_home = dlsym(RTLD_DEFAULT, "Py_SetPythonHome");
+            if (!home[0])
+                strcpy(home, "/");
+            whome = Py_DecodeLocale(home, NULL);
+            if (set_home && whome)
+                set_home(whome);
+            else
+                setenv("PYTHONHOME", home, 0);
+            return 1;
+        }
+    }
+    snprintf(msg, n, "cannot find the standard library of Python %s beside %.300s (set PYTHONHOME to the "
+             "prefix of that Python)", version, info.dli_fname);
+    return 0;
+}
+#endif
+
+static void start_python(void)
+{
+    PyGILState_STATE gil;
+    PyObject *code = NULL, *globals = NULL, *result = NULL;
+    if (!Py_IsInitialized()) {
+#ifndef _WIN32
+        if (!find_home(python_error, sizeof python_error))
+            return;
+#endif
+        Py_InitializeEx(0); /* 0: the host's signal handlers stay */
+        PyEval_SaveThread(); /* the GIL is taken per call */
+    }
+    gil = PyGILState_Ensure();
+    globals = PyDict_New();
+    if (globals && PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins()) == 0 &&
+        (code = Py_CompileString(BOOT, "<helifmu runtime>", Py_file_input)) != NULL &&
+        (result = PyEval_EvalCode(code, globals, globals)) != NULL) {
+        boot_load = PyDict_GetItemString(globals, "load");
+        if (boot_load)
+            Py_IncRef(boot_load);
+    }
+    if (!boot_load)
+        describe_exception("cannot start the FMU's Python code", python_error, sizeof python_error);
+    if (result) Py_DecRef(result);
+    if (code) Py_DecRef(code);
+    if (globals) Py_DecRef(globals);
+    PyGILState_Release(gil);
+}
+
+#ifdef _WIN32
+static BOOL CALLBACK start_python_once(PINIT_ONCE once, PVOID p, PVOID *ctx)
+{
+    (void)once; (void)p; (void)ctx;
+    start_python();
+    return TRUE;
+}
+#endif
+
+static void *model_instantiate(const char *resources, char *msg, size_t n)
+{
+    char path[4096];
+    PyModel *m;
+    PyGILState_STATE gil;
+    PyObject *location;
+    if (!resource_path(resources, path, sizeof path, msg, n))
+        return NULL;
+#ifdef _WIN32
+    InitOnceExecuteOnce(&python_once, start_python_once, NULL, NULL);
+#else
+    pthread_once(&python_once, start_python);
+#endif
+    if (!boot_load) {
+        snprintf(msg, n, "%s", python_error);
+        return NULL;
+    }
+    m = (PyModel *)calloc(1, sizeof(PyModel));
+    if (!m) {
+        snprintf(msg, n, "out of memory");
+        return NULL;
+    }
+    gil = PyGILState_Ensure();
+    location = PyUnicode_DecodeFSDefault(path);
+    if (location) {
+        m->obj = PyObject_CallFunction(boot_load, "Oss", location, PY_TAG, PY_CLASS);
+        Py_DecRef(location);
+    }
+    if (m->obj) {
+        m->v = PyObject_GetAttrString(m->obj, "_v");
+        m->w = m->v ? PyObject_GetAttrString(m->obj, "_w") : NULL;
+    }
+    if (!m->w) {
+        char why[500];
+        describe_exception("loading its Python code failed", why, sizeof why);
+        snprintf(msg, n, "%s (resources %.300s)", why, path);
+    } else if (PyByteArray_Size(m->v) != (Py_ssize_t)(N_VARS * sizeof(double)) ||
+               PyByteArray_Size(m->w) != (Py_ssize_t)(N_INTERNAL * sizeof(double))) {
+        snprintf(msg, n, "the Python code in %.300s does not match this binary (sizes of v and w)", path);
+    } else {
+        PyGILState_Release(gil);
+        return m;
+    }
+    if (m->obj) Py_DecRef(m->obj);
+    if (m->v) Py_DecRef(m->v);
+    if (m->w) Py_DecRef(m->w);
+    PyGILState_Release(gil);
+    free(m);
+    return NULL;
+}
+
+static void model_free(void *model)
+{
+    PyModel *m = (PyModel *)model;
+    PyGILState_STATE gil;
+    if (!Py_IsInitialized()) { /* freed after the host's interpreter ended: nothing to release */
+        free(m);
+        return;
+    }
+    gil = PyGILState_Ensure();
+    Py_DecRef(m->obj);
+    Py_DecRef(m->v);
+    Py_DecRef(m->w);
+    PyGILState_Release(gil);
+    free(m);
+}
+
+/* Call the hook *method* with the arguments of *fmt* (Py_BuildValue): 1 done, 0 refused
+   (msg: its message), -1 an exception (msg: what it was). v and w go in and, when the hook
+   is done, come back. */
+static int call(void *model, double *v, double *w, const char *method, char *msg, size_t n, const char *fmt, ...)
+{
+    PyModel *m = (PyModel *)model;
+    PyGILState_STATE gil;
+    PyObject *fn, *args, *result = NULL;
+    int done = -1;
+    va_list ap;
+    if (!Py_IsInitialized()) {
+        snprintf(msg, n, "internal error in %s: the host's Python interpreter has ended", method);
+        return -1;
+    }
+    gil = PyGILState_Ensure();
+    memcpy(PyByteArray_AsString(m->v), v, sizeof(double) * N_VARS);
+    memcpy(PyByteArray_AsString(m->w), w, sizeof(double) * N_INTERNAL);
+    va_start(ap, fmt);
+    args = Py_VaBuildValue(fmt, ap);
+    va_end(ap);
+    fn = args ? PyObject_GetAttrString(m->obj, method) : NULL;
+    if (fn)
+        result = PyObject_CallObject(fn, args);
+    if (result) {
+        Py_ssize_t len = 0;
+        const char *text = PyUnicode_AsUTF8AndSize(result, &len);
+        if (text && len == 0) {
+            memcpy(v, PyByteArray_AsString(m->v), sizeof(double) * N_VARS);
+            memcpy(w, PyByteArray_AsString(m->w), sizeof(double) * N_INTERNAL);
+            done = 1;
+        } else if (text) {
+            snprintf(msg, n, "%s", text);
+            done = 0;
+        }
+    }
+    if (done < 0) {
+        char what[64];
+        snprintf(what, sizeof what, "internal error in %s", method);
+        describe_exception(what, msg, n);
+    }
+    if (result) Py_DecRef(result);
+    if (fn) Py_DecRef(fn);
+    if (args) Py_DecRef(args);
+    PyGILState_Release(gil);
+    return done;
+}
+
+static void model_update_calculated(void *m, double *v)
+{
+    char msg[8];
+    double w[N_INTERNAL] = {0}; /* not the instance's: update_calculated reads only v */
+    call(m, v, w, "update_calculated", msg, sizeof msg, "()");
+}
+
+static void model_started(void *m, double *v, double *w, double start)
+{
+    char msg[8];
+    call(m, v, w, "started", msg, sizeof msg, "(d)", start);
+}
+
+static int model_initialize(void *m, double *v, double *w, double tol, char *msg, size_t n)
+{
+    return call(m, v, w, "initialize", msg, n, "(d)", tol);
+}
+
+static int model_tuned(void *m, double *v, double *w, char *msg, size_t n)
+{
+    return call(m, v, w, "tuned", msg, n, "()");
+}
+
+static int model_restored(void *m, double *v, double *w, int phase, double tol, char *msg, size_t n)
+{
+    return call(m, v, w, "restored", msg, n, "(id)", phase & (STEP_COMPLETE | STEP_FAILED | TERMINATED) ? 1 : 0, tol);
+}
+
+static int model_do_step(void *m, double *v, double *w, double t, double h, double tol, char *msg, size_t n)
+{
+    return call(m, v, w, "do_step", msg, n, "(ddd)", t, h, tol);
+}
