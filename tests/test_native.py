@@ -1,5 +1,5 @@
 """The native (C99) FMUs: the Helicopter with the same interface, equations, integrator and
-error rules as the pythonfmu FMU, the Controller and References likewise (their behaviour
+error rules as the Python FMU, the Controller and References likewise (their behaviour
 is also tested in test_controller.py), and the all-native closed loop; no Python on the host."""
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def test_binaries_export_fmi2_and_need_no_python(built, model, tmp_path):
     assert imported <= {"kernel32.dll", "msvcrt.dll"}, imported    # nothing a Windows host lacks
 
 
-def test_agrees_with_the_pythonfmu_fmu(native_fmu, helicopter_fmu, helicopter_dir):
+def test_agrees_with_the_Python_fmu(native_fmu, helicopter_fmu, helicopter_dir):
     rng = np.random.default_rng(5)
     a = Instance(helicopter_fmu, helicopter_dir, "py").init(tolerance=1e-10, **START)
     b = Instance(native_fmu, name="c").init(tolerance=1e-10, **START)
@@ -172,7 +172,7 @@ def test_fmpy_compile_rebuilds_it_from_sources(built, model, start, tmp_path):
 
 @pytest.fixture(scope="module")
 def native_plant_loop(built, tmp_path_factory):
-    """The closed loop with the native Helicopter and the pythonfmu Controller and References."""
+    """The closed loop with the native Helicopter and the Python Controller and References."""
     from helifmu.fmi.build import LOOP, loop_parameter_sets
     from helifmu.ssp import write_ssp
 
@@ -181,7 +181,7 @@ def native_plant_loop(built, tmp_path_factory):
                      loop_parameter_sets(), default_set="nominal", stop_time=60.0, step_size=0.01)
 
 
-def test_native_and_pythonfmu_agree_over_the_60_s_closed_loop(native_plant_loop, built):
+def test_native_and_Python_agree_over_the_60_s_closed_loop(native_plant_loop, built):
     from helifmu.master import Master
 
     a = Master(built["HelicopterLoop"]).run()
@@ -191,8 +191,8 @@ def test_native_and_pythonfmu_agree_over_the_60_s_closed_loop(native_plant_loop,
     assert np.ptp(b["Helicopter.q1"]) > 0.9      # the loop flew the scenario
 
 
-def test_the_all_native_loop_agrees_with_the_pythonfmu_loop_over_60_s(built):
-    """Native Helicopter, Controller and References against the pythonfmu ones: the same
+def test_the_all_native_loop_agrees_with_the_Python_loop_over_60_s(built):
+    """Native Helicopter, Controller and References against the Python ones: the same
     equations and the same control law, traced into the same operations."""
     from helifmu.master import Master
 
@@ -270,7 +270,7 @@ def test_all_native_loop_in_the_ecos_program_without_python(built, tmp_path):
     assert 0.95 < column["Helicopter::q1[REAL]"].max() < 1.05      # it flew the 1 m step
 
 
-def test_native_controller_is_the_pythonfmu_controller_to_the_bit(built):
+def test_native_controller_is_the_Python_controller_to_the_bit(built):
     """The same traced law in C and in Python: equal commands, not just close ones."""
     rng = np.random.default_rng(11)
     a, b = Instance(built["Controller"], name="py"), Instance(built["native/Controller"], name="c")

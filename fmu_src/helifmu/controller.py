@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from .model import Coefficients
 from .codegen import compile_function
 from .trace import Trace
-from .variables import CONTROLLER, PARAMETERS, STATES
+from .variables import CONTROLLER, CONTROLLER_BOUND, PARAMETERS, STATES
 
 #: Controller parameters that are not vehicle parameters: gains, limits, rotor torque models.
 GAINS = tuple(n for n in CONTROLLER.names("parameter") if n not in PARAMETERS)
@@ -104,6 +104,10 @@ def _clamp(ops, x, limit):
     return ops.min(ops.max(x, -limit), limit)
 
 
+def _bounded(ops, values, name, limit=CONTROLLER_BOUND):
+    return [ops.let(f"{name}{i}_b", _clamp(ops, v, limit)) for i, v in enumerate(values, 1)]
+
+
 def _attitude_matrix(ops, q4, q5, q6, name):
     """Table 2: the columns f1, f2, f3 in n components, for body-123 angles."""
     s4, c4, s5, c5, s6, c6 = (ops.let(f"{n}_{name}", f(a)) for n, f, a in (
@@ -118,6 +122,9 @@ def law(x, r, xi, p, k, ops=FLOAT) -> tuple:
     """The commands (:data:`LAW_OUTPUTS`) for the measured state ``x = [q1..q6, u1..u6]``, the
     references ``r = [q1_ref, q2_ref, q3_ref, q6_ref]``, the integrator state ``xi`` (3), the
     parameters *p* and the constants *k* (:func:`constants`)."""
+    # the inputs saturate at CONTROLLER_BOUND: with the parameters' bound, no finite input
+    # makes an intermediate value NaN (an inf is only ever clamped)
+    x, r, xi = _bounded(ops, x, "x"), _bounded(ops, r, "r"), _bounded(ops, xi, "xi", p["xi_max"])
     q1, q2, q3, q4, q5, q6, u1, u2, u3, u4, u5, u6 = x
     let = ops.let
     # 1. position loop (N frame)
@@ -149,9 +156,10 @@ def _attitude(ops, p, k, F, f_TR2, R, yaw, u4, u5, u6) -> tuple:
                                                                   select(thrust < 0.0, 1.0, 0.0))))
     thrust = let("f_MR3", ops.min(ops.max(thrust, 0.0), p["f_MR3_max"]))
     # 3. desired attitude: f3 along T, yaw from the reference
-    n = let("n", ops.sqrt(T1 * T1 + T2 * T2 + T3 * T3))
+    n = let("n", ops.max(ops.sqrt(T1 * T1 + T2 * T2 + T3 * T3), 1e-300))   # 0 only if g = 0
     b1, b2, b3 = let("b1", T1 / n), let("b2", T2 / n), let("b3", T3 / n)
-    Rd = _attitude_matrix(ops, ops.atan2(-b2, b3), ops.asin(b1), yaw, "d")
+    # |b1| <= 1 but for the rounding of T1 / n: asin must not leave its domain
+    Rd = _attitude_matrix(ops, ops.atan2(-b2, b3), ops.asin(_clamp(ops, b1, 1.0)), yaw, "d")
 
     def E(i, j):  # E = Rd^T R
         return let(f"E{i + 1}{j + 1}", Rd[0][i] * R[0][j] + Rd[1][i] * R[1][j] + Rd[2][i] * R[2][j])
@@ -178,6 +186,7 @@ def _attitude(ops, p, k, F, f_TR2, R, yaw, u4, u5, u6) -> tuple:
 def integrate_law(x, r, xi, h, saturated, p, ops=FLOAT) -> list:
     """The integrator after a step of h: ``xi + h (r - p)``, held while *saturated* (> 0),
     clamped to ``xi_max``."""
+    x, r, xi = _bounded(ops, x[:3], "xq"), _bounded(ops, r[:3], "rq"), _bounded(ops, xi, "xiq", p["xi_max"])
     return [ops.select(saturated > 0.0, xi[i], _clamp(ops, xi[i] + h * (r[i] - x[i]), p["xi_max"]))
             for i in range(3)]
 

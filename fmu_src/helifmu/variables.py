@@ -59,6 +59,8 @@ class Variable:
         is both a Python and a C expression, e.g. ``("x != 0.0", "the tail rotor needs an arm")``.
     depends_on : tuple of str
         For calculated outputs: the variables they are computed from at initialization.
+    bound : float, optional
+        A further rule: |x| <= bound.
     """
 
     name: str
@@ -71,6 +73,7 @@ class Variable:
     positive: bool = False
     depends_on: tuple[str, ...] = field(default_factory=tuple)
     rule: tuple[str, str] | None = None
+    bound: float | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
@@ -79,12 +82,15 @@ class Variable:
     def rules(self) -> list[tuple[str, str]]:
         """The rules of a parameter as ``(condition on x, what x must be)``, in the order they
         are checked. Each condition is valid Python and C (``isfinite`` is math.isfinite or
-        C99's): the pythonfmu and the native FMUs check the same rules with the same words."""
+        C99's): the Python and the native FMUs check the same rules with the same words."""
         rules = [("isfinite(x)", "must be a finite number")]
         if self.positive:
             rules.append(("x > 0.0", f"must be positive ({self.description.lower()})"))
         if self.rule:
             rules.append(self.rule)
+        if self.bound is not None:
+            text = f"must be at most {self.bound:g} in magnitude"
+            rules += [(f"x <= {self.bound!r}", text), (f"x >= {-self.bound!r}", text)]
         return rules
 
     def violation(self, value) -> str | None:
@@ -199,15 +205,22 @@ PARAMETERS = tuple(HELICOPTER.names("parameter"))
 DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
 
 
+#: Every parameter of the Controller is at most this in magnitude, and the law saturates
+#: its inputs there: so that no value a host can set makes its arithmetic overflow into a
+#: NaN, and the Python and the native Controller give the same commands for every input.
+CONTROLLER_BOUND = 1e9
+
+
 def _gain(name, unit, start, description, positive=True, rule=None):
-    return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive, rule=rule)
+    return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive, rule=rule,
+                    bound=CONTROLLER_BOUND)
 
 
 def _assumed(v: Variable) -> Variable:
     """A Helicopter parameter as the controller assumes it, with the controller's own rules."""
     if v.name == "d_O_TRO1":
-        return replace(v, rule=("x != 0.0", "must not be 0: the tail rotor needs an arm to control yaw"))
-    return v
+        v = replace(v, rule=("x != 0.0", "must not be 0: the tail rotor needs an arm to control yaw"))
+    return replace(v, bound=CONTROLLER_BOUND)
 
 
 _MEASURED = tuple(

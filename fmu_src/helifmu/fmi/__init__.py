@@ -1,1 +1,1 @@
-"""FMI export: pythonfmu slaves, modelDescription completion, documentation and the build."""
+"""FMI export: the Python models' hooks, the FMU descriptors, the modelDescription writer, documentation and the build."""

@@ -37,6 +37,8 @@ typedef struct {
 static const char BOOT[] =
     "import importlib, importlib.util, os, sys\n"
     "def load(resources, tag, cls):\n"
+    "    if not os.path.isdir(resources):\n"
+    "        raise FileNotFoundError('the resources folder ' + resources + ' does not exist')\n"
     "    name = '_helifmu_' + tag\n"
     "    module = sys.modules.get(name)\n"
     "    if module is not None and not os.path.isdir(module.__path__[0]):\n"

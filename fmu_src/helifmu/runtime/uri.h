@@ -20,6 +20,7 @@ static int resource_path(const char *uri, char *path, size_t size, char *msg, si
 {
     const char *p;
     size_t j = 0;
+    int encoded = 1; /* a URI is percent-encoded, a plain path is not */
     if (!uri) {
         snprintf(msg, n, "fmuResourceLocation is NULL: this FMU needs its resources folder (a file: URI)");
         return 0;
@@ -49,6 +50,7 @@ static int resource_path(const char *uri, char *path, size_t size, char *msg, si
 #endif
     } else {
         p = uri;
+        encoded = 0;
 #ifdef _WIN32
         if (!(isalpha((unsigned char)p[0]) && p[1] == ':') && p[0] != '\\' && p[0] != '/') {
 #else
@@ -64,7 +66,7 @@ static int resource_path(const char *uri, char *path, size_t size, char *msg, si
     }
     for (; *p; p++) {
         char c = *p;
-        if (c == '%') {
+        if (c == '%' && encoded) {
             int hi = hex_value(p[1]), lo = hi < 0 ? -1 : hex_value(p[2]);
             if (hi < 0 || lo < 0 || (hi == 0 && lo == 0)) {
                 snprintf(msg, n, "fmuResourceLocation %.300s: %%%.2s is not a percent-encoded byte", uri, p + 1);
