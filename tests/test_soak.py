@@ -1,0 +1,102 @@
+"""Long use in one process: threads stepping their own instances, and memory that stays
+flat over many instantiate/free cycles, steps and FMU states (benchmarks/soak.py runs the
+long version). Each run is in a forked child (raw_host.isolated)."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from raw_host import OK, RawFMU, isolated
+
+KEYS = ["Helicopter", "native/Helicopter"]
+
+
+def _run(fmu_file, unzip, name, start, n):
+    md = read_model_description(str(fmu_file))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=name)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.setReal([vr[k] for k in start], list(start.values()))
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    s.setReal([vr["f_MR3"], vr["t_MR1"]], [85.0, 0.05])
+    names = ["q1", "q3", "q4", "q5", "u4", "u5", "u6"]
+    out = []
+    for k in range(n):
+        s.doStep(k * 0.01, 0.01)
+        out.append(s.getReal([vr[x] for x in names]))
+    s.terminate()
+    s.freeInstance()
+    return np.array(out)
+
+
+def _threads(fmu_file, unzip):
+    starts = [dict(u4=0.1 * (i + 1), u5=-0.05 * i, q3=float(i)) for i in range(4)]
+    serial = [_run(fmu_file, unzip, f"s{i}", st, 300) for i, st in enumerate(starts)]
+    results = [None] * 4
+
+    def work(i):
+        results[i] = _run(fmu_file, unzip, f"t{i}", starts[i], 300)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return [bool(np.array_equal(a, b)) for a, b in zip(serial, results)]
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_four_threads_each_with_its_own_instance_equal_the_serial_runs(built, key, tmp_path):
+    unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
+    assert isolated(_threads, built[key], unzip, timeout=120) == [True] * 4
+
+
+def _rss_kib():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4
+
+
+def _memory(fmu_file, unzip, cycles):
+    fmu = RawFMU(fmu_file, unzip)
+
+    def cycle():
+        c = fmu.instantiate()
+        assert fmu.init(c, q3=1.0) == [OK] * 4
+        for k in range(10):
+            assert fmu.lib.fmi2DoStep(c, k * 0.01, 0.01, 1) == OK
+        status, s = fmu.get_state(c)
+        for _ in range(10):
+            status, s = fmu.get_state(c, s)          # reused, not leaked
+            status, blob = fmu.serialize(c, s)
+            status, d = fmu.deserialize(c, blob)
+            fmu.free_state(c, d)
+        fmu.free_state(c, s)
+        fmu.lib.fmi2Terminate(c)
+        fmu.lib.fmi2FreeInstance(c)
+        fmu.log.clear()
+
+    for _ in range(50):   # warm up: caches, the interpreter's allocator
+        cycle()
+    before = _rss_kib()
+    for _ in range(cycles):
+        cycle()
+    return _rss_kib() - before
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_memory_stays_flat_over_instances_steps_and_states(built, key, tmp_path):
+    """600 instantiate/initialize/step/free cycles, each with 20 FMU states saved,
+    serialized and restored: the process grows by less than 128 KiB. Measured here: 4 KiB
+    (Python), 20-90 KiB (native; the same after 3000 and 6000 cycles: the allocator, not a
+    leak). One leaked state a cycle would be 200 KiB, the 5-9 kB per instance that
+    pythonfmu's library kept 3-5 MiB. benchmarks/soak.py runs the long version."""
+    unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
+    growth = isolated(_memory, built[key], unzip, 600, timeout=120)
+    assert growth < 128, f"{growth} KiB"
