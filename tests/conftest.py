@@ -25,7 +25,8 @@ class CHost:
     def __init__(self, folder: Path):
         self.exe = folder / "fmu_host"
         subprocess.run(["cc", "-std=c99", "-O2", "-g", f"-I{FMI_HEADERS}",
-                        str(REPO / "tests" / "c_host" / "fmu_host.c"), "-o", str(self.exe), "-ldl"], check=True)
+                        str(REPO / "tests" / "c_host" / "fmu_host.c"), "-o", str(self.exe), "-ldl", "-lpthread"],
+                       check=True)
 
     def run(self, fmu: Path, folder: Path, env: dict, prefix=(), timeout=60):
         """Run the host on *fmu* (extracted into *folder*) with only *env* in the environment."""

@@ -419,8 +419,15 @@ def test_messages_are_safe_printf_formats(built, unzipped, tmp_path):
 
 def test_a_crash_in_the_child_fails_the_test():
     """The isolation itself: a segmentation fault and a hang are reported, not suffered."""
+    import faulthandler
+
     from raw_host import Crashed
+
+    def segfault():
+        faulthandler.disable()   # this crash is meant: no traceback on the test's output
+        ctypes.string_at(0)
+
     with pytest.raises(Crashed, match="SIGSEGV"):
-        isolated(lambda: ctypes.string_at(0))
+        isolated(segfault)
     with pytest.raises(Crashed, match="hung"):
         isolated(lambda: __import__("time").sleep(10), timeout=0.5)

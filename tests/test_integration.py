@@ -87,6 +87,21 @@ def test_c_host_without_python(helicopter_fmu, c_host, tmp_path):
     assert r.returncode != 0 and "Py" in r.stderr
 
 
+@pytest.mark.parametrize("kind", ["", "native/"])
+def test_c_host_threads_each_with_an_instance(built, kind, c_host, tmp_path):
+    """Four threads of a host that is not Python, each running its own instance at the same
+    time: the Python FMU takes the interpreter's lock for every call (the runtime started
+    the interpreter in the first fmi2Instantiate and released the lock)."""
+    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "THREADS": "4"}
+    r = c_host.run(built[f"{kind}Helicopter"], tmp_path / "fmu", env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [line.split() for line in r.stdout.splitlines()]
+    assert len(rows) == 4
+    for i, (_, index, status, q3) in enumerate(rows):
+        assert (int(index), int(status)) == (i, 0)
+        assert float(q3) == pytest.approx(10 + i - 9.81 * 9 / 2, abs=1e-9)
+
+
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_c_host_exits_without_memory_errors(helicopter_fmu, c_host, tmp_path):
     """The runtime started the interpreter in a host that is not Python: valgrind finds no
