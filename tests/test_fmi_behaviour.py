@@ -74,19 +74,28 @@ def test_instances_are_independent(instance):
     assert np.array_equal(np.array(interleaved_b), _run(solo_b, 40))
 
 
-def test_splitting_the_step_changes_result_within_tolerance(instance):
-    """canHandleVariableCommunicationStepSize: one 0.5 s step, 50 steps of 0.01 s and
-    irregular steps give the same state to the tolerance."""
-    tol = 1e-8
-    results = []
-    for steps in ([0.5], [0.01] * 50, [0.013, 0.2, 0.087, 0.05, 0.15]):
-        heli = instance().init(tolerance=tol, **START, **FORCED)
-        for h in steps:
-            heli.step(h)
-        results.append(np.array(heli.get(*STATES)))
-    for r in results[1:]:
-        assert np.max(np.abs(r - results[0])) < 10 * tol
-    assert not np.array_equal(results[0], results[1])  # different paths really were taken
+def test_splitting_the_interval_changes_the_result_in_proportion_to_the_tolerance(instance):
+    """canHandleVariableCommunicationStepSize: one 2 s step, 200 steps of 0.01 s and four of
+    0.5 s. The tolerance bounds each internal step's error, not the result's: the global
+    error against a 1e-13 solution is about 60-80 times the tolerance over these 2 s, and
+    the ways of splitting differ by at most 30 times it (20 measured at 1e-6) - the README's
+    statement; both shrink with the tolerance."""
+    def finals(tol):
+        out = []
+        for steps in ([2.0], [0.01] * 200, [0.5] * 4):
+            heli = instance().init(tolerance=tol, **START, **FORCED)
+            for h in steps:
+                heli.step(h)
+            out.append(np.array(heli.get(*STATES)))
+        return out
+
+    tight = finals(1e-13)[0]
+    for tol in (1e-6, 1e-9):
+        results = finals(tol)
+        split = max(np.max(np.abs(r - results[0])) for r in results[1:])
+        error = max(np.max(np.abs(r - tight)) for r in results)
+        assert 0 < split < 30 * tol, (tol, split / tol)
+        assert error < 100 * tol, (tol, error / tol)
 
 
 def test_tolerance_from_setup_experiment_is_used(instance):

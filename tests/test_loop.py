@@ -193,3 +193,57 @@ def test_loop_command_writes_csv_and_plot(ssp, tmp_path):
     assert data.shape == (601, len(header)) and data[0, header.index("Helicopter.q3")] == 0.5
     png = out.with_suffix(".png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 50_000
+
+
+SINGULAR = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}   # pitches through 90 deg at once
+
+
+@pytest.mark.parametrize("loop", ["HelicopterLoop", "native/HelicopterLoop"])
+def test_a_refused_step_ends_the_run_cleanly_in_the_master(built, loop):
+    """The Helicopter discards the first step (the body-123 singularity): the master stops
+    there, with the results so far and the reason, and frees every FMU; it does not hang."""
+    r = Master(built[loop], values=SINGULAR).run(1.0)
+    assert r.stopped == "Helicopter refused the step from t = 0.0 s (fmi2Discard): the run ends there"
+    assert len(r.time) == 1 and r["Helicopter.q5"][-1] == 1.5707
+
+
+@pytest.mark.parametrize("kind", ["", "native/"])
+def test_a_refused_step_ends_fmpy_simulate(built, kind, tmp_path):
+    """fmpy simulate asks fmi2GetBooleanStatus(fmi2Terminated) after a discard: the FMU says
+    yes, and fmpy ends the run at the last successful time (it retried forever before)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    fmpy = Path(sys.executable).with_name("fmpy")
+    out = tmp_path / "out.csv"
+    r = subprocess.run([str(fmpy), "simulate", str(built[f"{kind}Helicopter"]), "--start-values", "q5", "1.5707",
+                        "u5", "1", "--output-file", str(out)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "reached the body-123 singularity" in r.stdout + r.stderr
+    assert out.read_text().splitlines()[-1].startswith("0.0,")
+
+
+def _ecos_discard(ssp):
+    from ecospy.EcosSimulation import EcosSimulation
+
+    sim = EcosSimulation(step_size=H, ssp_path=str(ssp))
+    for name, value in SINGULAR.items():
+        sim.set_real(name.replace(".", "::"), value)
+    sim.init()
+    t = sim.step(100)
+    q5 = sim.get_real("Helicopter::q5")
+    sim.terminate()
+    sim.free()
+    return t, q5
+
+
+@pytest.mark.parametrize("loop", ["HelicopterLoop", "native/HelicopterLoop"])
+def test_a_refused_step_in_ecos_neither_hangs_nor_crashes(built, loop):
+    """ecos 0.7.2 does not look at doStep's status: it goes on calling doStep, which the FMU
+    refuses (fmi2Error, logged: not allowed in StepFailed), so that the Helicopter stays at
+    the start of the refused step until ecos's stop time; the process goes on."""
+    from raw_host import isolated
+
+    t, q5 = isolated(_ecos_discard, built[loop], timeout=60)
+    assert t == pytest.approx(1.0) and q5 == 1.5707
