@@ -1,5 +1,5 @@
 """Benchmark: wall time of the 60 s closed loop (Controller, Helicopter, References FMUs at
-a 0.01 s communication step) as a real-time factor: the pythonfmu and the native loops
+a 0.01 s communication step) as a real-time factor: the Python and the native loops
 through the project's master, and the native loop in ecospy's ``ecos simulate`` (C++, no
 Python).
 
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     print("| FMUs | master, ordering | wall time | per step | real-time factor |")
     print("|---|---|---:|---:|---:|")
     native = args.ssp.parent / "native" / args.ssp.name
-    for kind, ssp in (("pythonfmu", args.ssp), ("native C99", native)):
+    for kind, ssp in (("Python", args.ssp), ("native C99", native)):
         if not ssp.exists():
             continue
         for ordering in ORDERINGS:

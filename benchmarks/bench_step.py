@@ -74,7 +74,7 @@ def time_scipy(start: dict, steps: int, tol: float) -> float:
 
 def c_host_ns(fmu: Path, steps: int = 200_000, python: bool = False) -> float:
     """Nanoseconds per 0.01 s doStep of *fmu* in the small C host, hover, default tolerance;
-    *python*: a pythonfmu FMU (libpython preloaded, PYTHONHOME set)."""
+    *python*: a Python FMU (libpython preloaded)."""
     import os
     import sysconfig
     import subprocess
@@ -86,7 +86,7 @@ def c_host_ns(fmu: Path, steps: int = 200_000, python: bool = False) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         host = Path(tmp) / "host"
         subprocess.run(["cc", "-std=c99", "-O2", f"-I{headers}", str(repo / "tests/c_host/fmu_host.c"),
-                        "-o", str(host), "-ldl"], check=True)
+                        "-o", str(host), "-ldl", "-lpthread"], check=True)
         unzip = extract(str(fmu), unzipdir=str(Path(tmp) / "fmu"))
         md = read_model_description(str(fmu))
         vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -94,7 +94,7 @@ def c_host_ns(fmu: Path, steps: int = 200_000, python: bool = False) -> float:
                "VR_F_MR3": str(vr["f_MR3"]), "BENCH_STEPS": str(steps)}
         if python:
             env.update(LD_PRELOAD=os.path.join(sysconfig.get_config_var("LIBDIR"),
-                                               sysconfig.get_config_var("LDLIBRARY")), PYTHONHOME=sys.base_prefix)
+                                               sysconfig.get_config_var("LDLIBRARY")))
         out = subprocess.run([str(host), unzip, md.coSimulation.modelIdentifier, md.guid], env=env,
                              capture_output=True, text=True, check=True).stdout
     return float(out.split("ns_per_step")[1].split()[0])
@@ -112,7 +112,7 @@ def main(argv=None) -> int:
     tol = float(read_model_description(str(args.fmu)).defaultExperiment.tolerance)
     print(f"Helicopter doStep, h = {H} s, tolerance {tol:g}, {args.steps} steps x {args.repeat} "
           f"(median); {platform.machine()}, Python {platform.python_version()}\n")
-    print("| scenario | pythonfmu FMU through fmpy FMU2Slave | scipy solve_ivp RK45 loop | FMU / scipy |")
+    print("| scenario | Python FMU through fmpy FMU2Slave | scipy solve_ivp RK45 loop | FMU / scipy |")
     print("|---|---:|---:|---:|")
     for name, start in SCENARIOS.items():
         fmu = statistics.median(time_fmu(args.fmu, start, args.steps, tol) for _ in range(args.repeat))
@@ -121,8 +121,8 @@ def main(argv=None) -> int:
     print("\ngoal: FMU / scipy at most 0.15")
     native = args.fmu.parent / "native" / "Helicopter.fmu"
     if native.exists():
-        print("\nNative (C99) Helicopter FMU against the pythonfmu FMU, same tolerance:\n")
-        print("| host, scenario | native FMU | pythonfmu FMU | speed-up |")
+        print("\nNative (C99) Helicopter FMU against the Python FMU, same tolerance:\n")
+        print("| host, scenario | native FMU | Python FMU | speed-up |")
         print("|---|---:|---:|---:|")
         for name, start in SCENARIOS.items():
             c = statistics.median(time_fmu(native, start, args.steps * 10, tol) for _ in range(args.repeat))
@@ -137,8 +137,8 @@ def main(argv=None) -> int:
         if floor:
             print(f"\nfmpy's own cost of a doStep (the native References FMU, which only looks up a row): "
                   f"{floor * 1e6:.2f} µs, so through fmpy no FMU can be more than {py / floor:.0f}x faster "
-                  f"than the pythonfmu FMU's {py * 1e6:.1f} µs (manoeuvre)")
-        print("\ngoals: native under 2 µs per step in the C host; at least 30x the pythonfmu FMU through fmpy")
+                  f"than the Python FMU's {py * 1e6:.1f} µs (manoeuvre)")
+        print("\ngoals: native under 2 µs per step in the C host; at least 30x the Python FMU through fmpy")
 
     return 0
 

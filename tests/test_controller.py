@@ -82,7 +82,7 @@ def test_bad_controller_parameters_are_named(name, value, rule):
 
 @pytest.fixture(scope="session", params=["Controller", "native/Controller"])
 def controller_fmu(built, request):
-    """The pythonfmu and the native Controller: the same behaviour, the same messages."""
+    """The Python and the native Controller: the same behaviour, the same messages."""
     return built[request.param]
 
 
@@ -187,3 +187,51 @@ def test_gains_are_tunable_during_the_simulation(controller_fmu):
     finally:
         c.close()
         twin.close()
+
+
+def _extreme_inputs(python_fmu, native_fmu, steps):
+    import random
+
+    from conftest import Instance
+    from fmpy.fmi1 import FMICallException
+    from helifmu.variables import CONTROLLER
+
+    inputs = [v.name for v in CONTROLLER if v.causality == "input"]
+    outputs = [v.name for v in CONTROLLER if v.causality == "output"]
+    a, b = Instance(python_fmu, name="py").init(), Instance(native_fmu, name="c").init()
+    rng = random.Random(7)
+    values = [0.0, -0.0, 1e308, -1e308, 1.7e308, 5e-324, -1e-300, 1e9, -3e9, 2.5, 1e20, 1e154]
+    rows = []
+    for _ in range(steps):
+        f = {n: rng.choice(values) * (rng.uniform(-1, 1) if rng.random() < 0.3 else 1.0) for n in inputs}
+        h = rng.choice([0.01, 1e-9, 1e300, 0.5])
+        for inst in (a, b):
+            inst.set(**f)
+            inst.step(h)
+        rows.append((a.get(*outputs), b.get(*outputs)))
+    refused = []
+    for name, value in (("Kp_xy", 1e308), ("Kd_att", -2e9), ("m_F", 1e10), ("tilt_max", 2.0)):
+        for inst in (a, b):
+            try:
+                inst.set(**{name: value}) if name != "m_F" else inst.init_error(**{name: value})
+                refused.append(False)
+            except FMICallException:
+                refused.append(True)
+    a.close()
+    b.close()
+    return rows, refused
+
+
+def test_both_controllers_saturate_every_input_alike(built):
+    """Inputs at any finite value (1e308, subnormals, mixed signs), steps of any size: the
+    Python and the native Controller give the same commands to the last bit, all finite and
+    inside their limits (the law saturates its inputs; the parameters are bounded by 1e9,
+    a gain of 1e308 is refused by both)."""
+    from raw_host import isolated
+
+    rows, refused = isolated(_extreme_inputs, built["Controller"], built["native/Controller"], 300)
+    for ours, theirs in rows:
+        assert ours == theirs
+        assert all(map(math.isfinite, ours))
+        assert 0.0 <= ours[0] <= 160.0 and abs(ours[1]) <= 30.0 and abs(ours[2]) <= 30.0 and abs(ours[4]) <= 30.0
+    assert refused[:6] == [True] * 6

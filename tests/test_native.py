@@ -288,3 +288,33 @@ def test_native_controller_is_the_Python_controller_to_the_bit(built):
     finally:
         a.close()
         b.close()
+
+
+@pytest.mark.parametrize("start", [dict(q1=1.79e308, u1=1e308), dict(q3=1e308, u3=-1e308),
+                                   dict(u4=1e154, u5=1e154), dict(u6=1e200)])
+def test_both_helicopters_answer_overflowing_states_alike(built, start):
+    """Start values near the largest float: step by step the Python and the native FMU give
+    the same status and the same (finite) state; where the next state would not be finite,
+    both discard the step (the Python integrator once accepted q1 = inf)."""
+    from raw_host import isolated
+
+    def run():
+        out = []
+        for key in ("Helicopter", "native/Helicopter"):
+            inst = Instance(built[key], name=key.replace("/", "_")).init(**start)
+            trace = []
+            for _ in range(50):
+                try:
+                    inst.step(0.01)
+                    trace.append(("ok", inst.get(*STATES)))
+                except FMICallException as e:
+                    trace.append((e.status, inst.get(*STATES)))
+                    break
+            inst.close()
+            out.append(trace)
+        return out
+
+    ours, theirs = isolated(run)
+    assert [s for s, _ in ours] == [s for s, _ in theirs]
+    for (_, a), (_, b) in zip(ours, theirs):
+        assert all(map(math.isfinite, a)) and np.allclose(a, b, rtol=1e-12, atol=0)

@@ -100,3 +100,42 @@ def test_memory_stays_flat_over_instances_steps_and_states(built, key, tmp_path)
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
     growth = isolated(_memory, built[key], unzip, 600, timeout=120)
     assert growth < 128, f"{growth} KiB"
+
+
+def _fmpy_cycles(fmu_file, unzip, warm, cycles):
+    """Instances through fmpy's FMU2Slave, which loads the binary anew for each instance and
+    unloads it at fmi2FreeInstance (as simulate_fmu in a loop does)."""
+    import gc
+
+    md = read_model_description(str(fmu_file))
+
+    def cycle(k):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=f"cycle{k}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        for j in range(10):
+            s.doStep(j * 0.01, 0.01)
+        s.terminate()
+        s.freeInstance()
+
+    for k in range(warm):
+        cycle(k)
+    gc.collect()
+    before = _rss_kib()
+    for k in range(cycles):
+        cycle(k)
+    gc.collect()
+    return _rss_kib() - before
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_memory_stays_flat_when_the_host_unloads_the_binary_each_time(built, key, tmp_path):
+    """600 cycles after 300 of warm-up grow the process by less than 256 KiB. The Python
+    FMU once compiled its bootstrap again at each load of its binary: 3.4 KiB a cycle,
+    2 MiB here (now the bootstrap lives in the interpreter and is found again)."""
+    unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
+    growth = isolated(_fmpy_cycles, built[key], unzip, 300, 600, timeout=120)
+    assert growth < 256, f"{growth} KiB"

@@ -138,10 +138,18 @@ static int find_home(char *msg, size_t n)
 }
 #endif
 
+/* BOOT lives in the interpreter as the module _helifmu_boot_<hash of BOOT>: a host that
+   unloads and loads this binary again (fmpy does, at every fmi2FreeInstance) finds it
+   there instead of compiling another copy. */
 static void start_python(void)
 {
     PyGILState_STATE gil;
-    PyObject *code = NULL, *globals = NULL, *result = NULL;
+    PyObject *module, *globals, *code = NULL, *result = NULL;
+    char name[64];
+    unsigned long hash = 5381;
+    for (const char *p = BOOT; *p; p++)
+        hash = hash * 33u + (unsigned char)*p;
+    snprintf(name, sizeof name, "_helifmu_boot_%08lx", hash & 0xffffffffUL);
     if (!Py_IsInitialized()) {
 #ifndef _WIN32
         if (!find_home(python_error, sizeof python_error))
@@ -151,11 +159,14 @@ static void start_python(void)
         PyEval_SaveThread(); /* the GIL is taken per call */
     }
     gil = PyGILState_Ensure();
-    globals = PyDict_New();
-    if (globals && PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins()) == 0 &&
-        (code = Py_CompileString(BOOT, "<helifmu runtime>", Py_file_input)) != NULL &&
-        (result = PyEval_EvalCode(code, globals, globals)) != NULL) {
+    module = PyImport_AddModule(name); /* borrowed; created if new */
+    globals = module ? PyModule_GetDict(module) : NULL;
+    if (globals) {
         boot_load = PyDict_GetItemString(globals, "load");
+        if (!boot_load && PyDict_SetItemString(globals, "__builtins__", PyEval_GetBuiltins()) == 0 &&
+            (code = Py_CompileString(BOOT, "<helifmu runtime>", Py_file_input)) != NULL &&
+            (result = PyEval_EvalCode(code, globals, globals)) != NULL)
+            boot_load = PyDict_GetItemString(globals, "load");
         if (boot_load)
             Py_IncRef(boot_load);
     }
@@ -163,7 +174,6 @@ static void start_python(void)
         describe_exception("cannot start the FMU's Python code", python_error, sizeof python_error);
     if (result) Py_DecRef(result);
     if (code) Py_DecRef(code);
-    if (globals) Py_DecRef(globals);
     PyGILState_Release(gil);
 }
 
