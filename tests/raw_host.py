@@ -221,3 +221,25 @@ def isolated(fn, *args, timeout: float = 60.0):
     if outcome == "raised":
         raise Crashed(f"in the child process:\n{value}")
     return value
+
+
+def in_new_process(function: str, *args, timeout: float = 120.0):
+    """``module.function(*args)`` (*function* as ``"module:function"``, a module of tests/) in a
+    new Python process, not a fork: for measurements that a fork of a large process would
+    spoil (its pages are copied as the child touches them, and count in its memory). The
+    arguments and the result are Python literals."""
+    import ast
+    import subprocess
+    import sys
+
+    module, name = function.split(":")
+    args = tuple(str(a) if isinstance(a, Path) else a for a in args)
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            f"from {module} import {name}; print(repr({name}(*{args!r})))")
+    try:
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        raise Crashed(f"{function} hung: killed after {timeout} s") from None
+    if r.returncode != 0:
+        raise Crashed(f"{function} failed with status {r.returncode}:\n{r.stderr[-3000:]}")
+    return ast.literal_eval(r.stdout.strip().splitlines()[-1])

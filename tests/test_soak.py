@@ -1,6 +1,8 @@
 """Long use in one process: threads stepping their own instances, and memory that stays
 flat over many instantiate/free cycles, steps and FMU states (benchmarks/soak.py runs the
-long version). Each run is in a forked child (raw_host.isolated)."""
+long version). Each run is in a child process: the threads in a fork (raw_host.isolated),
+the memory in a new process (raw_host.in_new_process: a fork of pytest would count the
+pages of pytest that it touches)."""
 from __future__ import annotations
 
 import threading
@@ -10,7 +12,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from raw_host import OK, RawFMU, isolated
+from raw_host import OK, RawFMU, in_new_process, isolated
 
 KEYS = ["Helicopter", "native/Helicopter"]
 
@@ -98,7 +100,7 @@ def test_memory_stays_flat_over_instances_steps_and_states(built, key, tmp_path)
     leak). One leaked state a cycle would be 200 KiB, the 5-9 kB per instance that
     pythonfmu's library kept 3-5 MiB. benchmarks/soak.py runs the long version."""
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    growth = isolated(_memory, built[key], unzip, 600, timeout=120)
+    growth = in_new_process("test_soak:_memory", str(built[key]), str(unzip), 600)
     assert growth < 128, f"{growth} KiB"
 
 
@@ -133,9 +135,10 @@ def _fmpy_cycles(fmu_file, unzip, warm, cycles):
 
 @pytest.mark.parametrize("key", KEYS)
 def test_memory_stays_flat_when_the_host_unloads_the_binary_each_time(built, key, tmp_path):
-    """600 cycles after 300 of warm-up grow the process by less than 256 KiB. The Python
-    FMU once compiled its bootstrap again at each load of its binary: 3.4 KiB a cycle,
-    2 MiB here (now the bootstrap lives in the interpreter and is found again)."""
+    """600 cycles after 1000 of warm-up (fmpy's own memory grows for the first few hundred,
+    by about 0.4 MiB, then stays: 16-20 KiB over these 600, for both kinds) grow the process
+    by less than 256 KiB. The Python FMU once compiled its bootstrap again at each load of
+    its binary: 3.4 KiB a cycle, 2 MiB here (now the bootstrap lives in the interpreter)."""
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    growth = isolated(_fmpy_cycles, built[key], unzip, 300, 600, timeout=120)
+    growth = in_new_process("test_soak:_fmpy_cycles", str(built[key]), str(unzip), 1000, 600)
     assert growth < 256, f"{growth} KiB"

@@ -23,7 +23,10 @@ Sampled at each communication point and held in between (zero-order hold):
    compensate both.
 
 Thrust, torques, tail force and tilt saturate at declared limits; the integrator stops
-while thrust or tilt is saturated (anti-windup).
+while thrust or tilt is saturated (anti-windup). The measured state, the references and the
+integrals saturate at ``CONTROLLER_BOUND`` (1e9) and every parameter is bounded there, so
+that no finite input makes an intermediate value NaN: the commands are finite and the
+same in Python and C for every input a host can set.
 
 The law is written once, in :func:`law` and :func:`integrate_law`, over an ``ops`` namespace
 of the few operations it uses: :class:`FLOAT` evaluates it directly, and

@@ -57,12 +57,21 @@ whose relative (and absolute) tolerance is the one given to fmi2SetupExperiment,
 DefaultExperiment's. Start values of the outputs q1&hellip;q7, u1&hellip;u6 are the initial
 conditions.</p>"""),
     ("Errors", f"""<ul>
-<li>A NaN or infinite value set for any variable: fmi2Error, naming the variable.</li>
+<li>A call that FMI 2.0 does not allow in the instance's state (say fmi2DoStep after
+fmi2Terminate): fmi2Error, naming the function and the state. A refused call changes
+nothing.</li>
+<li>A NaN or infinite value set for any variable, a value reference out of range, a fixed
+parameter or start value set after initialization: fmi2Error, naming the variable.</li>
 <li>A mass or inertia that is not positive, or K4p4, K5p5, K6p6 not positive: fmi2Error at
-fmi2ExitInitializationMode, naming the parameter and the rule.</li>
+fmi2ExitInitializationMode, naming the parameter and the rule (fix it and exit again).</li>
+<li>A communication step size that is not positive, or a communication point that is not
+the FMU's time (a gap or an overlap): fmi2Error.</li>
 <li>|cos q5| &lt; {SINGULARITY_COS:g} (pitch &plusmn;90&deg;, the body-123 singularity of eq. (14)), or a
-step the integrator cannot complete: fmi2Discard, the FMU stays at the start of the step.</li>
-<li>A communication step size that is not positive: fmi2Error.</li>
+step the integrator cannot complete: fmi2Discard; the FMU stays at the start of the step and
+asks to be terminated (fmi2GetBooleanStatus(fmi2Terminated) is true); fmi2SetFMUstate rolls
+back.</li>
+<li>An FMU state that is not one of this FMU's (freed, another FMU's, bytes that are not a
+state or hold values that cannot be): fmi2Error.</li>
 </ul>"""),
     ("Equations", """<p>Sandino, Bejar, Ollero, &ldquo;Tutorial for the application of Kane&rsquo;s
 Method to model a small-size helicopter&rdquo;, RED-UAS 2011. Frames N (inertial, n3 up), F
