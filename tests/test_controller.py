@@ -19,7 +19,7 @@ ERROR = 3
 
 
 def test_hover_command_balances_weight_and_reaction_torque():
-    c = FlightController().control([0.0] * 12, [0, 0, 0, 0], [0, 0, 0])
+    c = FlightController().control([0.0] * 12, [0, 0, 0, 0])
     m_g = (DEFAULTS["m_F"] + DEFAULTS["m_MR"]) * DEFAULTS["g"]
     assert c.f_MR3 == pytest.approx(m_g)
     assert c.t_MR3 == pytest.approx(-0.06 * m_g)                     # rotor drag model
@@ -39,7 +39,7 @@ def test_commands_give_the_desired_angular_acceleration():
         x = [rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1),
              rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-math.pi, math.pi),
              *[rng.uniform(-0.5, 0.5) for _ in range(6)]]
-        out = fc.control(x, [0.5, -0.5, 0.2, 0.3], [0, 0, 0])
+        out = fc.control(x, [0.5, -0.5, 0.2, 0.3])
         limited = (abs(out.t_MR1) >= fc.p["t_MR_max"] or abs(out.t_MR2) >= fc.p["t_MR_max"]
                    or abs(out.f_TR2) >= fc.p["f_TR2_max"])
         if limited:
@@ -53,27 +53,65 @@ def test_yaw_error_is_taken_the_short_way_round():
     fc = FlightController()
     x = [0.0] * 12
     x[STATES.index("q6")] = -3.0
-    assert fc.control(x, [0, 0, 0, 3.0], [0, 0, 0]).alpha[2] < 0.0          # from -3.0 down through -pi to 3.0: 0.28 rad, not 6 rad up
+    assert fc.control(x, [0, 0, 0, 3.0]).alpha[2] < 0.0          # from -3.0 down through -pi to 3.0: 0.28 rad, not 6 rad up
     x[STATES.index("q6")] = 3.0
-    assert fc.control(x, [0, 0, 0, -3.0], [0, 0, 0]).alpha[2] > 0.0
+    assert fc.control(x, [0, 0, 0, -3.0]).alpha[2] > 0.0
 
 
-def test_tilt_and_thrust_saturate():
+def test_a_far_reference_does_not_saturate_but_a_far_trajectory_does():
+    """A reference 100 m away is flown at a_max (the shaper), far from the tilt limit; a
+    vehicle 100 m from its shaped reference (a disturbance) saturates tilt or thrust, and
+    the integrals hold meanwhile."""
     fc = FlightController()
-    out = fc.control([0.0] * 12, [100.0, 0, 0, 0], [0, 0, 0])
-    assert out.saturated
-    assert math.acos(out.direction[2]) == pytest.approx(fc.p["tilt_max"])
-    out = fc.control([0.0] * 12, [0, 0, 100.0, 0], [0, 0, 0])
+    out = fc.control([0.0] * 12, [100.0, 0, 0, 0])
+    assert not out.saturated
+    assert math.atan2(math.hypot(*out.direction[:2]), out.direction[2]) < math.atan(fc.p["a_max"] / 9.81) + 0.1
+    far = [0.1, 0.2, 0.3, 100.0, 0.0, 0.0, 0.0, 0.0, 0.0]     # xi, then p_d 100 m away, v_d
+    out = fc.control([0.0] * 12, [100.0, 0, 0, 0], far)
+    assert out.saturated and math.acos(out.direction[2]) == pytest.approx(fc.p["tilt_max"])
+    up = [0.1, 0.2, 0.3, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0]
+    out = fc.control([0.0] * 12, [0, 0, 100.0, 0], up)
     assert out.f_MR3 == fc.p["f_MR3_max"] and out.saturated
-    # the integrator holds while saturated
-    assert fc.integrate([0.0] * 12, [0, 0, 100.0, 0], [0.1, 0.2, 0.3], 0.01, True) == [0.1, 0.2, 0.3]
+    assert fc.step([0.0] * 12, [0, 0, 100.0, 0], up, 0.01)[1][:3] == [0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize("d", [0.05, 1.0, 4.0, 20.0, 50.0])
+@pytest.mark.parametrize("direction", [(1, 0, 0), (0, 0, -1), (0.6, -0.48, 0.64)])
+def test_the_reference_shaper_keeps_its_limits_and_never_overshoots(d, direction):
+    """The shaper alone (the vehicle on its trajectory): the speed never above v_max, the
+    acceleration never above a_max (norms), a straight line, no overshoot, and arrival
+    within 5 mm by d / v_max + v_max / a_max + 4 s (the linear braking's tail)."""
+    from helifmu.controller import LAW_OUTPUTS
+
+    fc = FlightController()
+    v_max, a_max, h = fc.p["v_max"], fc.p["a_max"], 0.01
+    target = [d * c for c in direction]
+    x, s = [0.0] * 12, fc.start([0.0] * 12)
+    ad = LAW_OUTPUTS.index("ad1")
+    arrived, t = None, 0.0
+    for k in range(int((d / v_max + 12) / h)):
+        out, s = fc.step(x, [*target, 0.0], s, h)
+        t = (k + 1) * h
+        pd, vd, a = s[3:6], s[6:9], out[ad:ad + 3]
+        assert math.hypot(*vd) <= v_max * (1 + 1e-12) and math.hypot(*a) <= a_max * (1 + 1e-12)
+        along = sum(p * c for p, c in zip(pd, direction))
+        assert along <= d + 1e-9                                                  # no overshoot
+        assert math.dist(pd, [along * c for c in direction]) < 1e-9              # a straight line
+        x = [*pd, 0.0, 0.0, 0.0, *vd, 0.0, 0.0, 0.0]                                # on the trajectory
+        if arrived is None and d - along < 0.005:
+            arrived = t
+    assert arrived is not None and arrived <= d / v_max + v_max / a_max + 4.0, arrived
 
 
 @pytest.mark.parametrize("name,value,rule", [("Kp_xy", -1.0, "must be positive"),
                                              ("tilt_max", 2.0, "between 0 and pi/2"),
                                              ("m_F", 0.0, "must be positive"),
                                              ("Kd_att", math.nan, "finite"),
-                                             ("d_O_TRO1", 0.0, "must not be 0: the tail rotor")])
+                                             ("d_O_TRO1", 0.0, "must not be 0: the tail rotor"),
+                                             ("v_max", 0.0, "must be positive"),
+                                             ("a_max", -1.0, "must be positive"),
+                                             ("b_pos", 2.0, "must be at most 1"),
+                                             ("Kp_xy", 2e9, "at most 1e\\+09 in magnitude")])
 def test_bad_controller_parameters_are_named(name, value, rule):
     with pytest.raises((ControllerError, ValueError), match=rule) as e:
         FlightController(**{name: value})

@@ -42,7 +42,7 @@ def _errors_before_steps(result):
 
 
 def _overshoots(result):
-    """Relative overshoot of each coordinate that steps, in the interval after its step."""
+    """Overshoot (m or rad) of each coordinate that steps, in the interval after its step."""
     out = []
     bounds = (*STEPS, END)
     for k, ts in enumerate(STEPS):
@@ -52,7 +52,7 @@ def _overshoots(result):
             step = r[i0 + 1] - r[i0 - 1]
             if abs(step) > 1e-12:
                 y = result[f"Helicopter.{state}"][i0:i1]
-                out.append((ts, state, float(np.max((y - r[i0 + 1]) * np.sign(step))) / abs(step)))
+                out.append((ts, state, max(0.0, float(np.max((y - r[i0 + 1]) * np.sign(step))))))
     return out
 
 
@@ -72,11 +72,14 @@ def test_nominal_loop_tracks_every_step(nominal):
 
 
 def test_nominal_loop_overshoot_tilt_and_limits(nominal):
+    """The README's numbers: overshoot below 2 mm of the 1 m steps (0.9 and 1.9 mm in q1
+    and q2, none in q3), tilt at most tilt_max + 3 deg (about 17 deg)."""
     for ts, state, overshoot in _overshoots(nominal):
-        assert overshoot <= 0.20, f"{state} overshoots {overshoot:.0%} after t = {ts}"
+        limit = math.radians(0.1) if state == "q6" else 0.002
+        assert overshoot <= limit, f"{state} overshoots by {overshoot:.4f} after t = {ts}"
     q4, q5 = nominal["Helicopter.q4"], nominal["Helicopter.q5"]
     tilt = np.degrees(np.arccos(np.cos(q4) * np.cos(q5)))   # angle of f3 from n3 (Table 2)
-    assert tilt.max() < 25.0
+    assert tilt.max() < math.degrees(CONTROLLER["tilt_max"].start) + 3.0
     assert 0.0 <= nominal["Controller.f_MR3"].min() and nominal["Controller.f_MR3"].max() <= LIMITS["f_MR3_max"]
     for name in ("t_MR1", "t_MR2"):
         assert np.abs(nominal[f"Controller.{name}"]).max() <= LIMITS["t_MR_max"]

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from helifmu.controller import FLOAT, FlightController, integrate_law, law
+from helifmu.controller import FLOAT, FlightController, advance_law, law
 from helifmu.codegen import compile_function
 from helifmu.trace import Trace
 
@@ -73,10 +73,12 @@ def test_the_traced_law_is_the_law_on_floats():
         x = [rng.uniform(-1, 1) for _ in range(3)] + [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5),
                                                       rng.uniform(-math.pi, math.pi)] + \
             [rng.uniform(-1, 1) for _ in range(6)]
-        r, xi = [rng.uniform(-1, 1) for _ in range(4)], [rng.uniform(-1, 1) for _ in range(3)]
-        out, new_xi = fc.step(x, r, xi, 0.01)
-        direct = law(x, r, xi, fc.p, fc.k)
+        r = [rng.uniform(-1, 1) for _ in range(4)]
+        s = ([rng.uniform(-1, 1) for _ in range(3)] + [q + rng.uniform(-0.7, 0.7) for q in x[:3]]
+             + [rng.uniform(-0.5, 0.5) for _ in range(3)])       # xi, then the shaper near the vehicle
+        out, new_state = fc.step(x, r, s, 0.01)
+        direct = law(x, r, s, 0.01, fc.p, fc.k)
         assert list(out) == list(direct)
-        assert new_xi == integrate_law(x, r, xi, 0.01, direct[6], fc.p)
+        assert new_state == advance_law(x, r, s, 0.01, direct, fc.p)
         seen_saturated += direct[6] > 0.0
     assert 30 < seen_saturated < 270        # both branches of the saturation were taken

@@ -248,7 +248,9 @@ CONTROLLER = Table((
     _gain("Kp_z", "1/s2", 12.0, "Vertical position gain (3 lam^2, lam = 2 rad/s)"),
     _gain("Kd_z", "1/s", 6.0, "Vertical velocity gain (3 lam)"),
     _gain("Ki_z", "1/s3", 8.0, "Vertical integral gain (lam^3)"),
-    _gain("b_pos", "1", 1 / 3, "Setpoint weight of the position loops (1/3: no overshoot)", positive=False),
+    _gain("b_pos", "1", 1.0, "Setpoint weight of the position loops on the shaped reference (1: the "
+          "integral carries only model error; below 1 it also carries (1 - b_pos) Kp times the reference, "
+          "within xi_max)", positive=False, rule=("x <= 1.0", "must be at most 1")),
     _gain("xi_max", "m.s", 5.0, "Limit of each position error integral"),
     _gain("Kp_att", "1/s2", 144.0, "Roll and pitch attitude gain (omega^2, omega = 12 rad/s)"),
     _gain("Kd_att", "1/s", 24.0, "Roll and pitch rate gain (2 omega)"),
@@ -264,6 +266,9 @@ CONTROLLER = Table((
     *_MEASURED,
     *_REFERENCES,
     *_COMMANDS,
+    # appended after the interface of version 0.1 (value references 51, 52)
+    _gain("v_max", "m/s", 3.0, "Largest speed of the shaped position reference (the reference shaper)"),
+    _gain("a_max", "m/s2", 2.5, "Largest acceleration of the shaped position reference, fed forward"),
 ))
 
 #: The reference player: piecewise-constant references read from a CSV file.

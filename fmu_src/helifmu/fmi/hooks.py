@@ -23,7 +23,7 @@ import math
 import struct
 from pathlib import Path
 
-from ..controller import ControllerError, FlightController
+from ..controller import STATE_NAMES, ControllerError, FlightController
 from ..integrator import IntegrationError
 from ..model import ParameterError
 from ..plant import HelicopterModel
@@ -151,17 +151,19 @@ class HelicopterNEHooks(HelicopterHooks):
 
 
 class ControllerHooks(Hooks):
-    """The flight controller of :mod:`helifmu.controller`; ``w`` holds the integrals
-    xi1..xi3 of the position errors."""
+    """The flight controller of :mod:`helifmu.controller`; ``w`` is its state
+    (:data:`helifmu.controller.STATE_NAMES`): the integrals of the position errors, the
+    shaped reference's position and velocity."""
 
     table = CONTROLLER
-    n_internal = 3
+    n_internal = len(STATE_NAMES)
 
     _PARAMS = [v.name for v in CONTROLLER if v.causality == "parameter"]
-    _P = CONTROLLER.span(_PARAMS)
+    _P = [CONTROLLER.vr(n) for n in _PARAMS]
     _X = CONTROLLER.span(STATES)
     _R = CONTROLLER.span(("q1_ref", "q2_ref", "q3_ref", "q6_ref"))
     _OUT_PACK, _OUT_OFF, _OUT = _pack(CONTROLLER, ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2"))
+    _STATE = struct.Struct(f"{len(STATE_NAMES)}d")
 
     def __init__(self, resources):
         super().__init__(resources)
@@ -169,7 +171,7 @@ class ControllerHooks(Hooks):
         self._key = None
 
     def _bind(self):
-        key = tuple(self.v[self._P])
+        key = tuple(self.v[i] for i in self._P)
         if key != self._key:
             try:
                 self.controller = FlightController(**dict(zip(self._PARAMS, key)))
@@ -179,15 +181,14 @@ class ControllerHooks(Hooks):
         return ""
 
     def _command(self, h):
-        v, w = self.v, self.w
-        out, xi = self.controller.step(v[self._X].tolist(), v[self._R].tolist(), w.tolist(), h)
+        out, state = self.controller.step(self.v[self._X].tolist(), self.v[self._R].tolist(), self.w.tolist(), h)
         self._OUT_PACK.pack_into(self._v, self._OUT_OFF, *out[:6])
-        return xi
+        return state
 
     def initialize(self, tolerance):
         message = self._bind()
         if not message:
-            self.w[0] = self.w[1] = self.w[2] = 0.0
+            self._STATE.pack_into(self._w, 0, *self.controller.start(self.v[self._X].tolist()))
             self._command(0.0)
         return message
 
@@ -198,8 +199,7 @@ class ControllerHooks(Hooks):
         return self._bind() if stepping else ""
 
     def do_step(self, t, h, tolerance):
-        xi = self._command(h)
-        self.w[0], self.w[1], self.w[2] = xi
+        self._STATE.pack_into(self._w, 0, *self._command(h))
         return ""
 
 

@@ -24,16 +24,20 @@ static void command(double *v, double *w, double h, int advance)
     for (int i = 0; i < N_COMMANDS; i++)
         v[COMMAND_VR[i]] = out[i];
     if (advance)
-        for (int i = 0; i < N_XI; i++)
-            w[i] = out[N_LAW - N_XI + i];
+        for (int i = 0; i < N_STATE; i++)
+            w[i] = out[N_LAW - N_STATE + i];
 }
 
+/* the state at initialization, as FlightController.start: no integral, the shaper at the
+   measured position and velocity */
 static int model_initialize(void *m, double *v, double *w, double tol, char *msg, size_t n)
 {
     (void)m; (void)tol; (void)msg; (void)n;
-    model_constants(v, w + N_XI);
-    for (int i = 0; i < N_XI; i++)
+    model_constants(v, w + N_STATE);
+    for (int i = 0; i < N_STATE; i++)
         w[i] = 0.0;
+    for (int i = 0; i < 6; i++)
+        w[3 + i] = v[SHAPER_START_VR[i]];
     command(v, w, 0.0, 0);
     return 1;
 }
@@ -41,7 +45,7 @@ static int model_initialize(void *m, double *v, double *w, double tol, char *msg
 static int model_tuned(void *m, const double *v, double *w, char *msg, size_t n)
 {
     (void)m; (void)msg; (void)n;
-    model_constants(v, w + N_XI);
+    model_constants(v, w + N_STATE);
     return 1;
 }
 
@@ -50,7 +54,7 @@ static int model_restored(void *m, double *v, double *w, int phase, double tol, 
 {
     (void)m; (void)tol; (void)msg; (void)n;
     if (phase & (STEP_COMPLETE | STEP_FAILED | TERMINATED))
-        model_constants(v, w + N_XI);
+        model_constants(v, w + N_STATE);
     return 1;
 }
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 
-from ..controller import CONSTANT_NAMES, LAW_OUTPUTS, REFERENCE_NAMES, constants, trace_law
+from ..controller import CONSTANT_NAMES, LAW_OUTPUTS, REFERENCE_NAMES, STATE_NAMES, constants, trace_law
 from ..equations import load
 from ..model import (MESSAGE_AT_SINGULARITY, MESSAGE_MAX_STEPS, MESSAGE_SINGULARITY, MESSAGE_STEP_FLOOR,
                      SINGULARITY_COS, Coefficients)
@@ -85,21 +85,23 @@ def controller(kind: str, identifier: str, guid: str, tolerance: float, python=N
     lines += check_state()
     if kind == "python":
         return "\n".join([*lines, *_end(kind, "", python)])
-    lines += [f"#define N_CONSTANTS {len(CONSTANT_NAMES)}", "#define N_XI 3",
-              "#define N_INTERNAL (N_XI + N_CONSTANTS) /* the integrals xi1..xi3, then the constants */",
+    lines += [f"#define N_CONSTANTS {len(CONSTANT_NAMES)}", f"#define N_STATE {len(STATE_NAMES)}",
+              "#define N_INTERNAL (N_STATE + N_CONSTANTS) /* the state " + " ".join(STATE_NAMES)
+              + ", then the constants */",
               f"#define N_LAW {len(names)}", f"#define N_COMMANDS {len(commands)}",
               f"#define LAW_SATURATED {LAW_OUTPUTS.index('saturated')}",
-              c_array("unsigned", "COMMAND_VR", (vr(n) for n in commands)), ""]
+              c_array("unsigned", "COMMAND_VR", (vr(n) for n in commands)),
+              c_array("unsigned", "SHAPER_START_VR", (vr(n) for n in (*STATES[:3], *STATES[6:9]))), ""]
     lines += ["/* the constants of (6), (30) and tan(tilt_max) */",
               "static void model_constants(const double *v, double *k)", "{", *read_names(table, params)]
     lines += [f"    k[{i}] = {k[n].print(1)}; /* {n} */" for i, n in enumerate(CONSTANT_NAMES)]
     lines += ["}", "",
               "/* the control law traced from helifmu.controller.law: out = the commands, saturated,",
-              "   alpha1..3, b1..b3, then the integrals after a step of h */",
+              "   alpha1..3, b1..b3, ad1..ad3, then the state after a step of h */",
               "static void control_law(const double *v, const double *w, double h, double *out)", "{"]
     lines += read_names(table, (*STATES, *REFERENCE_NAMES, *(n for n in params if n not in PARAMETERS)))
-    lines += [f"    const double xi{i + 1} = w[{i}];" for i in range(3)]
-    lines += [f"    const double {n} = w[N_XI + {i}];" for i, n in enumerate(CONSTANT_NAMES)]
+    lines += [f"    const double {n} = w[{i}];" for i, n in enumerate(STATE_NAMES)]
+    lines += [f"    const double {n} = w[N_STATE + {i}];" for i, n in enumerate(CONSTANT_NAMES)]
     lines += law.c()
     lines += [f"    out[{i}] = {n};" for i, n in enumerate(names)]
     lines += [f"    (void){n};" for n in (*(t for t, _ in law.assignments), *CONSTANT_NAMES, "h")]

@@ -1,0 +1,129 @@
+"""Fly the Controller and Helicopter FMUs through fmpy, Gauss–Seidel at a fixed step, with the
+references set directly (a step table needs no References FMU), and measure what issue 10
+asks of a step: when it settles, its overshoot, the largest tilt, the commands' limits.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from helifmu.variables import CONTROLLER, STATES
+
+COMMANDS = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2")
+LIMITS = {"f_MR3": (0.0, CONTROLLER["f_MR3_max"].start), "t_MR1": CONTROLLER["t_MR_max"].start,
+          "t_MR2": CONTROLLER["t_MR_max"].start, "f_TR2": CONTROLLER["f_TR2_max"].start}
+
+
+class _Slave:
+    def __init__(self, fmu, unzip, name, values):
+        md = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                           instanceName=name)
+        self.s.instantiate()
+        self.s.setupExperiment(startTime=0.0)
+        if values:
+            self.s.setReal([self.vr[n] for n in values], list(values.values()))
+        self.s.enterInitializationMode()
+
+    def vrs(self, names):
+        return [self.vr[n] for n in names]
+
+
+@dataclass
+class Flight:
+    """What a flight recorded, at every communication point."""
+
+    time: np.ndarray
+    q: np.ndarray          # q1..q6, u1..u6
+    ref: np.ndarray        # q1_ref, q2_ref, q3_ref, q6_ref in force over the step from each time
+    commands: np.ndarray   # f_MR3..t_TR2
+
+
+def fly(heli_fmu, ctrl_fmu, references, stop: float, h: float = 0.01, plant=None, controller=None,
+        start=None) -> Flight:
+    """Hover at the origin (or *start*), then the *references*: ``[(t, q1_ref, q2_ref,
+    q3_ref, q6_ref), ...]``, each from its time on; *plant* and *controller* set
+    parameters of the Helicopter and the Controller."""
+    heli = _Slave(heli_fmu, extract(str(heli_fmu)), "heli", {**(start or {}), **(plant or {})})
+    ctrl = _Slave(ctrl_fmu, extract(str(ctrl_fmu)), "ctrl", controller or {})
+    out_vr, in_vr = heli.vrs(STATES), ctrl.vrs(STATES)
+    ref_vr = ctrl.vrs(("q1_ref", "q2_ref", "q3_ref", "q6_ref"))
+    cmd_out, cmd_in = ctrl.vrs(COMMANDS), heli.vrs(COMMANDS)
+    refs = sorted(references)
+
+    def ref_at(t):
+        r = [0.0, 0.0, 0.0, 0.0]
+        for row in refs:
+            if row[0] <= t + 1e-9:
+                r = list(row[1:])
+        return r
+
+    x = heli.s.getReal(out_vr)
+    ctrl.s.setReal(in_vr + ref_vr, x + ref_at(0.0))
+    heli.s.exitInitializationMode()
+    ctrl.s.exitInitializationMode()
+    n = int(round(stop / h))
+    times, qs, rs, cs = np.arange(n + 1) * h, np.empty((n + 1, 12)), np.empty((n + 1, 4)), np.empty((n + 1, 6))
+    qs[0] = x
+    for k in range(n):
+        t = k * h
+        r = ref_at(t)
+        ctrl.s.setReal(in_vr + ref_vr, x + r)
+        ctrl.s.doStep(t, h)
+        c = ctrl.s.getReal(cmd_out)
+        heli.s.setReal(cmd_in, c)
+        heli.s.doStep(t, h)
+        x = heli.s.getReal(out_vr)
+        qs[k + 1], rs[k], cs[k] = x, r, c
+    rs[n], cs[n] = ref_at(stop), cs[n - 1]
+    for sl in (heli, ctrl):
+        sl.s.terminate()
+        sl.s.freeInstance()
+    return Flight(times, qs, rs, cs)
+
+
+def yaw_error(q6, q6_ref):
+    """The yaw error the short way round, in (-pi, pi]."""
+    return (np.asarray(q6) - q6_ref + math.pi) % (2 * math.pi) - math.pi
+
+
+def settling_time(f: Flight, t0: float, position=0.02, yaw=math.radians(1.0)) -> float:
+    """From the step at *t0*: the time after which the position error (norm) stays below
+    *position* and the yaw error below *yaw*; inf if it does not settle within the flight."""
+    i0 = int(round(t0 / (f.time[1] - f.time[0])))
+    r = f.ref[i0]
+    pos = np.linalg.norm(f.q[i0:, :3] - r[:3], axis=1)
+    yaw_e = np.abs(yaw_error(f.q[i0:, 5], r[3]))
+    bad = np.nonzero((pos >= position) | (yaw_e >= yaw))[0]
+    if len(bad) and bad[-1] == len(pos) - 1:
+        return math.inf
+    return float(f.time[i0 + bad[-1] + 1] - t0) if len(bad) else 0.0
+
+
+def overshoot(f: Flight, t0: float, start) -> float:
+    """How far past the target, along the direction of the step from *start*, the position
+    went after *t0* (0 if never)."""
+    i0 = int(round(t0 / (f.time[1] - f.time[0])))
+    r = f.ref[i0][:3]
+    d = np.asarray(r) - np.asarray(start)
+    if np.linalg.norm(d) == 0:
+        return 0.0
+    u = d / np.linalg.norm(d)
+    return float(max(0.0, np.max((f.q[i0:, :3] - r) @ u)))
+
+
+def tilt(f: Flight) -> float:
+    """The largest angle between f3 and n3 (rad): cos tilt = cos q4 cos q5 (Table 2)."""
+    return float(np.max(np.arccos(np.clip(np.cos(f.q[:, 3]) * np.cos(f.q[:, 4]), -1, 1))))
+
+
+def limits_kept(f: Flight) -> bool:
+    c = dict(zip(COMMANDS, f.commands.T))
+    lo, hi = LIMITS["f_MR3"]
+    return bool(np.all((c["f_MR3"] >= lo) & (c["f_MR3"] <= hi))
+                and all(np.all(np.abs(c[n]) <= LIMITS[n]) for n in ("t_MR1", "t_MR2", "f_TR2")))
