@@ -51,9 +51,8 @@ def main(argv=None) -> int:
 
     cpu = {d: derivation_cpu(d, args.repeat) for d in ("kane", "newton_euler")}
     size = {}
-    for d in ("kane", "newton_euler"):
-        equations.load(d)
-        size[d] = (ROOT / "fmu_src" / "helifmu" / "generated" / f"{d}.py").stat().st_size
+    for d in ("kane", "newton_euler"):   # the Python equations the FMU runs (the generated
+        size[d] = equations.load(d).size()  # module also holds their C printing, for the native FMU)
     runs = {d: [Master(ssp[d]).run(60.0) for _ in range(args.repeat)] for d in ssp}
     tet = {d: statistics.median(r.step_times["Helicopter"] for r in runs[d]) / 6000 for d in runs}
     q = {d: np.column_stack([runs[d][0][f"Helicopter.q{i}"] for i in range(1, 7)]) for d in runs}
