@@ -199,8 +199,8 @@ def test_bad_reference_csv_fails_the_build(tmp_path):
     bad.write_text("time,q1_ref,q2_ref,q3_ref,yaw\n0,0,0,0,0\n")
     with pytest.raises(ValueError, match="header must be time,q1_ref,q2_ref,q3_ref,q6_ref"):
         build_all(tmp_path / "out", ["References"], {"references": bad})
-    bad.write_text("time,q1_ref,q2_ref,q3_ref,q6_ref\n5,0,0,0,0\n1,0,0,0,0\n")
-    with pytest.raises(ValueError, match="line 3: time 1.0 is before 5.0"):
+    bad.write_text("time,q1_ref,q2_ref,q3_ref,q6_ref\n0,0,0,0,0\n5,0,0,0,0\n1,0,0,0,0\n")
+    with pytest.raises(ValueError, match=f"{bad}, line 4: time 1.0 s is not after the previous row's 5.0 s"):
         build_all(tmp_path / "out", ["References"], {"references": bad})
 
 

@@ -188,7 +188,7 @@ def test_loop_command_writes_csv_and_plot(ssp, tmp_path):
     r = subprocess.run([str(exe), str(ssp), "--stop-time", "6", "--output", str(out),
                         "--set", "Helicopter.q3", "0.5"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "100%" in r.stderr                      # the progress bar
+    assert "100.0%" in r.stderr and "x real time" in r.stderr      # the progress line
     assert "x real time" in r.stdout
     header = out.read_text().splitlines()[0].split(",")
     assert header[0] == "time" and "Helicopter.q1" in header and "Controller.f_MR3" in header
@@ -206,7 +206,8 @@ def test_a_refused_step_ends_the_run_cleanly_in_the_master(built, loop):
     """The Helicopter discards the first step (the body-123 singularity): the master stops
     there, with the results so far and the reason, and frees every FMU; it does not hang."""
     r = Master(built[loop], values=SINGULAR).run(1.0)
-    assert r.stopped == "Helicopter refused the step from t = 0.0 s (fmi2Discard): the run ends there"
+    assert r.stopped.startswith("Helicopter refused the step from t = 0.0 s (fmi2Discard): the run ends there")
+    assert "reached the body-123 singularity" in r.stopped     # the FMU's own words
     assert len(r.time) == 1 and r["Helicopter.q5"][-1] == 1.5707
 
 

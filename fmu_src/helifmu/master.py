@@ -32,11 +32,15 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2Discard
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error)
 
+from .cli import UserError
 from .ssp import System, read_ssp
 
 ORDERINGS = ("gauss-seidel", "jacobi")
+#: Where build_fmu.py writes the SSPs by default.
+REPO_MODELS = Path(__file__).resolve().parents[2] / "models"
 
 
 @dataclass
@@ -62,6 +66,8 @@ class Result:
 
 class _Component:
     def __init__(self, name: str, fmu: Path, workdir: Path):
+        from fmpy import calloc, free
+
         self.name = name
         self.md = read_model_description(str(fmu))
         self.dir = extract(str(fmu), unzipdir=str(workdir / name))
@@ -71,10 +77,28 @@ class _Component:
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
+        self.log: list[tuple[int, str]] = []   # the FMU's messages: (status, text)
+
+        def logger(env, instance, status, category, message):
+            self.log.append((status, (message or b"").decode("utf-8", "replace").replace("%%", "%")))
+
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.values: list[float] = []
         self.phase = "new"  # new, instantiated, initialized: what the cleanup must undo
         self.sources: list[tuple[int, list[int]]] = []  # (component index, output indices)
         self.input_vrs: list[int] = []
+
+    def instantiate(self):
+        self.slave.instantiate(callbacks=self.callbacks)
+        self.phase = "instantiated"
+
+    def refusal(self, e: FMICallException) -> str:
+        """The FMU's own words for a refused call: its last error or discard message."""
+        said = [m for status, m in self.log if status >= fmi2Discard]
+        return f"{self.name}: {said[-1] if said else f'{e.function} failed with status {e.status}'}"
 
     def read_outputs(self):
         self.values = self.slave.getReal(self.output_vrs) if self.output_vrs else []
@@ -106,25 +130,61 @@ class Master:
                  tolerance: float | None = None, initial_exchange: bool = True):
         self.initial_exchange = initial_exchange
         if ordering not in ORDERINGS:
-            raise ValueError(f"ordering {ordering!r}: choose one of {', '.join(ORDERINGS)}")
-        if not step_size > 0.0:
-            raise ValueError(f"step_size = {step_size!r}: must be positive")
+            raise UserError(f"ordering {ordering!r}: choose one of {', '.join(ORDERINGS)}")
+        if not (step_size > 0.0 and np.isfinite(step_size)):
+            raise UserError(f"step size {step_size!r} s: must be positive and finite")
+        if tolerance is not None and not (tolerance > 0.0 and np.isfinite(tolerance)):
+            raise UserError(f"tolerance {tolerance!r}: must be positive and finite")
         self.ssp = Path(ssp)
-        self.system: System = read_ssp(self.ssp)
+        if not self.ssp.is_file():
+            built_here = self.ssp.resolve().parent in (REPO_MODELS, REPO_MODELS / "native")
+            raise UserError(f"{self.ssp}: no such file" + (" (python build_fmu.py builds it)" if built_here else ""))
+        try:
+            self.system: System = read_ssp(self.ssp)
+        except (zipfile.BadZipFile, KeyError, AttributeError) as e:
+            raise UserError(f"{self.ssp} is not an SSP 1.0 archive (a zip with a SystemStructure.ssd): "
+                            f"{e}") from None
         self.step_size, self.ordering, self.tolerance = step_size, ordering, tolerance
         name = parameter_set if parameter_set is not None else self.system.default_set
         if name is not None and name not in self.system.parameter_sets:
-            raise ValueError(f"parameter set {name!r} is not in {self.ssp} "
-                             f"(it has {', '.join(self.system.parameter_sets)})")
+            raise UserError(f"parameter set {name!r} is not in {self.ssp} "
+                            f"(it has {', '.join(self.system.parameter_sets) or 'none'})")
         self.parameters = {**(self.system.parameter_sets.get(name, {}) if name else {}), **(values or {})}
 
-    def run(self, stop_time: float | None = None, progress: bool = False) -> Result:
-        """Simulate from the system's start time to *stop_time* (default: the SSD's)."""
+    def run(self, stop_time: float | None = None, progress: bool = False, sink=None,
+            output_interval: float | None = None) -> Result:
+        """Simulate from the system's start time to *stop_time* (default: the SSD's).
+
+        Parameters
+        ----------
+        sink : object, optional
+            Where the results go as the run goes (:class:`CsvSink`, :class:`MatSink`):
+            ``open(names, n_rows)``, ``write(t, row)``, ``close()``. Default: kept in memory
+            and returned in the :class:`Result`.
+        output_interval : float, optional
+            Record every this many seconds, a multiple of the step size (default: every step).
+
+        Returns
+        -------
+        Result
+            With a sink, its ``time`` and ``values`` are the sink's thinned copy (at most
+            :data:`PLOT_POINTS` rows, for the figure).
+        """
         stop = stop_time if stop_time is not None else self.system.stop_time
         if stop is None:
-            raise ValueError("no stop time: give one, the SSP has no DefaultExperiment stopTime")
+            raise UserError("no stop time: give one (the SSP has no DefaultExperiment stopTime)")
         start, h = self.system.start_time, self.step_size
+        if not (np.isfinite(stop) and stop > start):
+            raise UserError(f"stop time {stop!r} s: must be after the start time {start!r} s")
         n_steps = int(round((stop - start) / h))
+        if n_steps < 1:
+            raise UserError(f"stop time {stop!r} s: not one step of {h!r} s after the start time {start!r} s")
+        every = 1
+        if output_interval is not None:
+            every = int(round(output_interval / h))
+            if not (every >= 1 and abs(every * h - output_interval) <= 1e-9 * output_interval):
+                raise UserError(f"output interval {output_interval!r} s: must be a multiple of the step size {h!r} s")
+        sink = sink if sink is not None else MemorySink()
         with tempfile.TemporaryDirectory(prefix="helifmu_master_") as tmp:
             work = Path(tmp)
             with zipfile.ZipFile(self.ssp) as z:
@@ -132,7 +192,12 @@ class Master:
             comps = [_Component(n, work / "ssp" / src, work / "fmus")
                      for n, src in self.system.components.items()]
             try:
-                return self._simulate(comps, start, h, n_steps, progress)
+                return self._simulate(comps, start, h, n_steps, progress, sink, every)
+            except FMICallException as e:   # an FMU refused a call: its own words
+                c = next((c for c in comps if any(s >= fmi2Error for s, _ in c.log)), None)
+                if c is None:
+                    raise
+                raise UserError(c.refusal(e)) from None
             finally:
                 for c in comps:   # as far as each got; an error here must not hide the first
                     try:
@@ -162,7 +227,11 @@ class Master:
         for full, value in self.parameters.items():
             comp, _, var = full.partition(".")
             if comp not in by_name or var not in by_name[comp].vr:
-                raise ValueError(f"{full}: no such variable in the system")
+                known = ", ".join(sorted(by_name)) if comp not in by_name else f"variables of {comp}: see its documentation"
+                raise UserError(f"{full}: no such variable in the system ({'components: ' + known if comp not in by_name else known})")
+            if by_name[comp].md.modelVariables[by_name[comp].vr[var]].causality == "output" and \
+                    by_name[comp].md.modelVariables[by_name[comp].vr[var]].initial != "exact":
+                raise UserError(f"{full}: calculated by the FMU, it cannot be set")
             by_name[comp].slave.setReal([by_name[comp].vr[var]], [float(value)])
 
     @staticmethod
@@ -174,12 +243,11 @@ class Master:
                 values += [v[i] for i in outs]
             c.slave.setReal(c.input_vrs, values)
 
-    def _simulate(self, comps, start, h, n_steps, progress):
+    def _simulate(self, comps, start, h, n_steps, progress, sink, every):
         t_wall = _time.perf_counter()
         self._wire(comps)
         for c in comps:
-            c.slave.instantiate()
-            c.phase = "instantiated"
+            c.instantiate()
             c.slave.setupExperiment(tolerance=self.tolerance, startTime=start)
         self._apply_parameters(comps)
         for c in comps:
@@ -195,72 +263,171 @@ class Master:
         for c in comps:
             c.read_outputs()
         names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
-        rows = np.empty((n_steps + 1, len(names)))
-        rows[0] = [v for c in comps for v in c.values]
-        times = start + h * np.arange(n_steps + 1)
-        bar = _Progress(n_steps) if progress else None
+        sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
+        sink.write(start, [v for c in comps for v in c.values])
+        bar = _Progress(start, start + n_steps * h) if progress else None
         jacobi_started = self.initial_exchange
         clock = _time.perf_counter
         spent = [0.0] * len(comps)
-        stopped, done = None, n_steps
-        for k in range(n_steps):
-            t = start + k * h
-            try:
-                if gauss_seidel:
-                    for i, c in enumerate(comps):
-                        self._transfer(c, comps)
-                        t0 = clock()
-                        c.slave.doStep(t, h)
-                        spent[i] += clock() - t0
-                        c.read_outputs()
-                else:
-                    if jacobi_started:
-                        for c in comps:
+        stopped = None
+        try:
+            for k in range(n_steps):
+                t = start + k * h
+                try:
+                    if gauss_seidel:
+                        for i, c in enumerate(comps):
                             self._transfer(c, comps)
-                    jacobi_started = True
-                    for i, c in enumerate(comps):
-                        t0 = clock()
-                        c.slave.doStep(t, h)
-                        spent[i] += clock() - t0
-                    for c in comps:
-                        c.read_outputs()
-            except FMICallException as e:
-                if e.status != fmi2Discard:
-                    raise
-                # an FMU refused the step (its log says why): the run ends at t, cleanly
-                stopped = f"{c.name} refused the step from t = {t!r} s (fmi2Discard): the run ends there"
-                done = k
-                break
-            rows[k + 1] = [v for c in comps for v in c.values]
+                            t0 = clock()
+                            c.slave.doStep(t, h)
+                            spent[i] += clock() - t0
+                            c.read_outputs()
+                    else:
+                        if jacobi_started:
+                            for c in comps:
+                                self._transfer(c, comps)
+                        jacobi_started = True
+                        for i, c in enumerate(comps):
+                            t0 = clock()
+                            c.slave.doStep(t, h)
+                            spent[i] += clock() - t0
+                        for c in comps:
+                            c.read_outputs()
+                except FMICallException as e:
+                    if e.status != fmi2Discard:
+                        raise
+                    # an FMU refused the step (its log says why): the run ends at t, cleanly
+                    stopped = (f"{c.name} refused the step from t = {t!r} s (fmi2Discard): the run ends "
+                               f"there ({c.refusal(e).split(': ', 1)[1]})")
+                    break
+                if (k + 1) % every == 0 or k + 1 == n_steps:
+                    sink.write(start + (k + 1) * h, [v for c in comps for v in c.values])
+                if bar:
+                    bar.update(t + h)
+        finally:
             if bar:
-                bar.update(k + 1, t + h)
-        if bar:
-            bar.close()
-        return Result(times[:done + 1], {n: rows[:done + 1, i] for i, n in enumerate(names)},
-                      _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)}, stopped)
+                bar.close()
+            time, values = sink.close()
+        return Result(time, values, _time.perf_counter() - t_wall,
+                      {c.name: spent[i] for i, c in enumerate(comps)}, stopped)
+
+
+#: The most rows a sink keeps in memory for the figure.
+PLOT_POINTS = 20000
+
+
+class MemorySink:
+    """Keeps every row written: the Result of :meth:`Master.run` without a file."""
+
+    def open(self, names, n_rows):
+        self.names, self.rows = names, []
+
+    def write(self, t, row):
+        self.rows.append((t, *row))
+
+    def close(self):
+        data = np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1)
+        return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
+
+
+class _Thinned:
+    """A file sink's copy of at most PLOT_POINTS rows (every k-th), for the figure."""
+
+    def _thin_open(self, names, n_rows):
+        self.names, self._k, self._i, self._kept = names, max(1, -(-n_rows // PLOT_POINTS)), 0, []
+
+    def _thin(self, t, row):
+        if self._i % self._k == 0:
+            self._kept.append((t, *row))
+        self._i += 1
+
+    def _thin_close(self):
+        return MemorySink.close(type("_", (), {"rows": self._kept, "names": self.names})())
+
+
+class CsvSink(_Thinned):
+    """Rows written to *path* as they come: a plain header ``time,Component.variable,...``,
+    then one line per recorded time, 17 significant digits."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def open(self, names, n_rows):
+        self._thin_open(names, n_rows)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.f = open(self.path, "w", newline="")
+        self.f.write(",".join(["time", *names]) + "\n")
+
+    def write(self, t, row):
+        self.f.write(",".join(f"{x:.17g}" for x in (t, *row)) + "\n")
+        self._thin(t, row)
+
+    def close(self):
+        self.f.close()
+        return self._thin_close()
+
+
+class MatSink(_Thinned):
+    """A MATLAB file (v5): ``time`` and one struct per component, ``Helicopter.q1`` as in the
+    SSP. Rows go to a scratch file beside it as they come, then column by column into it."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def open(self, names, n_rows):
+        self._thin_open(names, n_rows)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.raw_path = self.path.with_suffix(".rows.tmp")
+        self.f = open(self.raw_path, "wb")
+        self.n = 0
+
+    def write(self, t, row):
+        self.f.write(np.array((t, *row), dtype="<f8").tobytes())
+        self.n += 1
+        self._thin(t, row)
+
+    def close(self):
+        from scipy.io import savemat
+
+        self.f.close()
+        data = np.memmap(self.raw_path, dtype="<f8", mode="r", shape=(self.n, len(self.names) + 1))
+        structs: dict = {"time": np.array(data[:, 0])}
+        for i, name in enumerate(self.names):
+            comp, var = name.split(".", 1)
+            structs.setdefault(comp, {})[var] = np.array(data[:, i + 1])
+        savemat(self.path, structs, long_field_names=True)
+        del data
+        self.raw_path.unlink()
+        return self._thin_close()
+
+
+SINKS = {".csv": CsvSink, ".mat": MatSink}
 
 
 class _Progress:
-    """A one-line progress bar on stderr."""
+    """One line on stderr, from the first second on: simulated time, rate, time left."""
 
-    def __init__(self, total: int, width: int = 40):
-        self.total, self.width, self.last = total, width, -1
+    def __init__(self, start: float, stop: float):
+        self.start, self.stop = start, stop
+        self.t0 = self.shown = _time.perf_counter()
+        self.t = start
         self.tty = sys.stderr.isatty()
 
-    def update(self, done: int, t: float):
-        percent = 100 * done // self.total
-        if percent == self.last:
+    def update(self, t: float, final: bool = False):
+        self.t = t
+        now = _time.perf_counter()
+        if not final and now - self.shown < (0.2 if self.tty else 10.0):
             return
-        self.last = percent
-        filled = self.width * done // self.total
-        line = f"[{'#' * filled}{'.' * (self.width - filled)}] {percent:3d}%  t = {t:.2f} s"
-        if self.tty:
-            sys.stderr.write("\r" + line)
-        elif percent % 10 == 0:
-            sys.stderr.write(line + "\n")
+        self.shown = now
+        done = (t - self.start) / (self.stop - self.start)
+        rate = (t - self.start) / max(now - self.t0, 1e-9)
+        left = (self.stop - t) / rate if rate > 0 else float("inf")
+        line = (f"[{'#' * int(30 * done)}{'.' * (30 - int(30 * done))}] {100 * done:5.1f}%  t = {t:.2f} s of "
+                f"{self.stop:g} s  {rate:.0f}x real time  {left:.0f} s left")
+        sys.stderr.write(("\r" + line) if self.tty else line + "\n")
         sys.stderr.flush()
 
     def close(self):
+        self.update(self.t, final=True)
         if self.tty:
             sys.stderr.write("\n")
 
@@ -297,53 +464,76 @@ def plot(result: Result, path: Path, title: str = "") -> Path:
     return Path(path)
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
+    repo_models = REPO_MODELS
     ap = argparse.ArgumentParser(
         prog="helifmu-loop",
-        description="Run an SSP system (default: the helicopter closed loop) with a fixed-step "
-                    "co-simulation master on fmpy; write the results as CSV and a PNG plot.")
-    repo_models = Path(__file__).resolve().parents[2] / "models"
-    ap.add_argument("ssp", type=Path, nargs="?", default=repo_models / "HelicopterLoop.ssp")
-    ap.add_argument("--stop-time", type=float, help="end time in s (default: the SSP's)")
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Run an SSP system of co-simulation FMUs (by default the helicopter's closed loop that "
+                    "build_fmu.py writes) with a fixed-step master on fmpy, and write every output of "
+                    "every FMU as it goes (CSV or MATLAB .mat) and a figure (PNG) beside it. A refused "
+                    "step ends the run with the results so far (exit status 1); a user error is one line "
+                    "(exit status 2).")
+    ap.add_argument("ssp", type=Path, nargs="?", default=repo_models / "HelicopterLoop.ssp",
+                    help="the SSP 1.0 archive to run: components, connections by name, parameter sets")
+    ap.add_argument("--stop-time", type=float, help="end time in s (default: the SSP's DefaultExperiment)")
     ap.add_argument("--step-size", type=float, default=0.01, help="communication step in s")
-    ap.add_argument("--ordering", choices=ORDERINGS, default="gauss-seidel")
-    ap.add_argument("--parameter-set", help="a parameter set of the SSP (default: the bound one)")
+    ap.add_argument("--ordering", choices=ORDERINGS, default="gauss-seidel",
+                    help="gauss-seidel: the components step one after the other in the SSP's order, each "
+                         "from the others' latest outputs; jacobi: all step from the previous step's outputs")
+    ap.add_argument("--parameter-set", help="a parameter set of the SSP (default: the one it binds)")
     ap.add_argument("--set", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
-                    help="a parameter or start value, e.g. --set Controller.Kp_xy 3")
-    ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU")
+                    help="a parameter or start value by its SSP name, e.g. --set Controller.Kp_xy 3 "
+                         "(repeatable; applied after the parameter set)")
+    ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU (default: each FMU's)")
     ap.add_argument("--no-initial-exchange", action="store_true",
-                    help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp)")
-    ap.add_argument("-o", "--output", type=Path, help="results CSV (default: models/results/<ssp>.csv, "
-                    "the SSP's folder under models/ kept)")
-    ap.add_argument("--plot", type=Path, help="PNG plot (default: beside the CSV)")
-    ap.add_argument("--no-progress", action="store_true")
-    args = ap.parse_args(argv)
-    if not args.ssp.exists():
-        ap.error(f"{args.ssp} not found: run python build_fmu.py first")
+                    help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
+    ap.add_argument("-o", "--output", type=Path,
+                    help="results file; its suffix chooses the format: .csv (a plain header "
+                         "time,Component.variable,...) or .mat (MATLAB: time and a struct per component) "
+                         "(default: ./<ssp name>.csv in the current folder)")
+    ap.add_argument("--output-interval", type=float,
+                    help="record every this many s, a multiple of the step size (default: every step)")
+    ap.add_argument("--plot", type=Path, help="the figure, PNG (default: beside the results, .png)")
+    ap.add_argument("--no-plot", action="store_true", help="write no figure")
+    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    return ap
+
+
+def _main(argv) -> int:
+    args = _parser().parse_args(argv)
     values = {}
     for name, value in args.set:
         try:
             values[name] = float(value)
         except ValueError:
-            ap.error(f"--set {name} {value}: the value must be a number")
+            raise UserError(f"--set {name} {value}: the value must be a number") from None
+    out = args.output or Path.cwd() / f"{args.ssp.stem}.csv"
+    if out.suffix.lower() not in SINKS:
+        raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
                     args.tolerance, initial_exchange=not args.no_initial_exchange)
-    result = master.run(args.stop_time, progress=not args.no_progress)
-    try:   # models/native/HelicopterLoop.ssp -> models/results/native/HelicopterLoop.csv
-        name = args.ssp.resolve().relative_to(repo_models.resolve()).with_suffix(".csv")
-    except ValueError:
-        name = Path(f"{args.ssp.stem}.csv")
-    out = args.output or repo_models / "results" / name
-    out.parent.mkdir(parents=True, exist_ok=True)
-    result.to_csv(out)
-    png = plot(result, args.plot or out.with_suffix(".png"),
-               f"{name.with_suffix('')}, {args.ordering}, step {args.step_size} s")
+    result = master.run(args.stop_time, progress=not args.no_progress, sink=SINKS[out.suffix.lower()](out),
+                        output_interval=args.output_interval)
     if result.stopped:
         print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
+    settings = [args.ssp.name, args.ordering, f"step {args.step_size:g} s",
+                f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
+                *(f"{n} = {v:g}" for n, v in values.items())]
+    lines = [f"results: {out}"]
+    if not args.no_plot:
+        png = plot(result, args.plot or out.with_suffix(".png"), ", ".join(settings))
+        lines.append(f"plot:    {png}")
     span = result.time[-1] - result.time[0]
-    print(f"{len(result.time) - 1} steps of {args.step_size} s in {result.wall_time:.2f} s wall "
-          f"time ({span / result.wall_time:.0f}x real time)\nresults: {out}\nplot:    {png}")
+    print(f"{int(round(span / args.step_size))} steps of {args.step_size:g} s in {result.wall_time:.2f} s wall "
+          f"time ({span / max(result.wall_time, 1e-9):.0f}x real time)\n" + "\n".join(lines))
     return 1 if result.stopped else 0
+
+
+def main(argv=None) -> int:
+    from .cli import run
+    return run("helifmu-loop", _main, argv)
 
 
 if __name__ == "__main__":

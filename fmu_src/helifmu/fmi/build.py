@@ -59,8 +59,12 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
     from ..equations import DERIVATIONS_BUILT, load
     from ..runtime.build import build_fmu
 
+    from .hooks import read_references
+
     names = list(MODELS) if not names else list(names)
     data = {**DEFAULT_DATA, **(data or {})}
+    if "References" in names:
+        read_references(data["references"])   # errors name the user's file, before any build
     for derivation in DERIVATIONS_BUILT:  # generated (or taken from the cache) before bundling
         load(derivation)
     compilers = {"win64": shutil.which("x86_64-w64-mingw32-gcc")}
@@ -78,22 +82,24 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
     return built
 
 
-def main(argv=None) -> int:
+def _main(argv) -> int:
+    from ..cli import UserError
+
     parser = argparse.ArgumentParser(
-        prog="build_fmu.py",
+        prog="build_fmu.py", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Build the project's FMI 2.0 co-simulation FMUs into a folder: each model as a Python FMU "
                     "(OUT/<model>.fmu) and, where it has one, its native C twin (OUT/native/<model>.fmu); then "
                     "the SSPs of the closed loop (OUT/HelicopterLoop.ssp, OUT/HelicopterLoopNE.ssp, "
                     "OUT/native/HelicopterLoop.ssp).")
-    parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT,
-                        help=f"output folder (default: {DEFAULT_OUT})")
+    parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")
     parser.add_argument("--references", type=Path, default=DEFAULT_DATA["references"],
                         help="reference CSV for References.fmu: a header time,q1_ref,q2_ref,q3_ref,q6_ref, then "
-                             "rows of numbers, times not decreasing; each row holds from its time on "
-                             f"(default: {DEFAULT_DATA['references']})")
+                             "rows of numbers, the first at time 0, the times increasing; each row holds "
+                             "from its time on (lines starting with # are comments)")
     parser.add_argument("--list", action="store_true", help="list the models and their kinds and exit")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = parser.parse_args(argv)
     unknown = [m for m in args.models if m not in MODELS]
     if unknown:
@@ -102,6 +108,17 @@ def main(argv=None) -> int:
         for name, model in MODELS.items():
             print(f"{name}: {', '.join(model.kinds)}")
         return 0
-    for fmu in build_all(args.out, args.models, {"references": args.references}):
+    if not args.references.is_file():
+        raise UserError(f"--references {args.references}: no such file")
+    try:
+        built = build_all(args.out, args.models, {"references": args.references})
+    except ValueError as e:   # a bad data file, named with its line
+        raise UserError(str(e)) from None
+    for fmu in built:
         print(f"built {fmu}")
     return 0
+
+
+def main(argv=None) -> int:
+    from ..cli import run
+    return run("build_fmu.py", _main, argv)

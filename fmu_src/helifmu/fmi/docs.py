@@ -145,6 +145,21 @@ def index_html(model_name: str, description: str, table: Table = HELICOPTER, sec
 TABLES = {"Helicopter": HELICOPTER, "Controller": CONTROLLER, "References": REFERENCES}
 
 
-if __name__ == "__main__":
-    for name in sys.argv[1:] or ["Helicopter"]:
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m helifmu.fmi.docs",
+                                 description="Print the variable tables of the FMUs as Markdown (the README's).")
+    ap.add_argument("models", nargs="*", metavar="MODEL",
+                    help=f"whose table: {', '.join(TABLES)} (default: Helicopter)")
+    models = ap.parse_args(argv).models or ["Helicopter"]
+    unknown = [m for m in models if m not in TABLES]
+    if unknown:
+        ap.error(f"unknown model(s) {', '.join(unknown)}: choose from {', '.join(TABLES)}")
+    for name in models:
         sys.stdout.write(markdown_table(TABLES[name]) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

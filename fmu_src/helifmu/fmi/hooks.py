@@ -204,35 +204,42 @@ class ControllerHooks(Hooks):
 
 
 def read_references(path) -> tuple[list[float], list[list[float]]]:
-    """Times and rows of a reference CSV (``time,q1_ref,q2_ref,q3_ref,q6_ref``).
+    """Times and rows of a reference CSV: the header ``time,q1_ref,q2_ref,q3_ref,q6_ref``
+    (lines starting with ``#`` are comments), then rows of finite numbers, the first at time
+    0, the times increasing; each row holds from its time on.
 
     Raises
     ------
     ValueError
-        If the header differs, a value is not a finite number or the times decrease.
+        Naming the file, the line and the rule.
     """
     names = ["time", *REFERENCES.names("output")]
     with open(path, newline="") as f:
-        rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]
+        rows = [(n, row) for n, row in enumerate(csv.reader(f), 1)
+                if row and not row[0].lstrip().startswith("#")]
     if not rows:
         raise ValueError(f"{path}: empty; the header must be {','.join(names)}")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
     if header != names:
-        raise ValueError(f"{path}: the header must be {','.join(names)}, not {','.join(header)}")
+        raise ValueError(f"{path}, line {rows[0][0]}: the header must be {','.join(names)}, not {','.join(header)}")
     times, values = [], []
-    for n, row in enumerate(rows[1:], 2):
+    for n, row in rows[1:]:
         try:
             numbers = [float(x) for x in row]
         except ValueError:
-            raise ValueError(f"{path}, line {n}: {row} is not numbers") from None
+            raise ValueError(f"{path}, line {n}: {','.join(row)} is not {len(names)} numbers") from None
         if len(numbers) != len(names) or not all(map(math.isfinite, numbers)):
-            raise ValueError(f"{path}, line {n}: expected {len(names)} finite numbers")
-        if times and numbers[0] < times[-1]:
-            raise ValueError(f"{path}, line {n}: time {numbers[0]} is before {times[-1]}")
+            raise ValueError(f"{path}, line {n}: expected {len(names)} finite numbers, not {','.join(row)}")
+        if not times and numbers[0] != 0.0:
+            raise ValueError(f"{path}, line {n}: the first row must be at time 0 (the references before "
+                             f"{numbers[0]!r} s would be undefined)")
+        if times and numbers[0] <= times[-1]:
+            raise ValueError(f"{path}, line {n}: time {numbers[0]!r} s is not after the previous row's "
+                             f"{times[-1]!r} s (each row holds from its time on: the times must increase)")
         times.append(numbers[0])
         values.append(numbers[1:])
     if not times:
-        raise ValueError(f"{path}: no rows")
+        raise ValueError(f"{path}: no rows after the header")
     return times, values
 
 

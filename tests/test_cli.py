@@ -1,0 +1,124 @@
+"""The three commands as a user meets them: every user error is one line naming the thing
+and the rule, exit status 2, no traceback (one with --debug); complete --help; results
+where the user asks, streamed, thinned, as CSV or MATLAB."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+LOOP, LIN = str(BIN / "helifmu-loop"), str(BIN / "helifmu-linearize")
+BUILD = [sys.executable, str(REPO / "build_fmu.py")]
+
+
+def _run(cmd, cwd):
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def _one_line_error(r, *words):
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert "Traceback" not in r.stderr + r.stdout
+    assert len(lines) == 1, r.stderr
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--set", "Helicopter.m_F", "-1"], ["Helicopter: fmi2ExitInitializationMode: parameter m_F = -1.0: must be positive"]),
+    (["--set", "Controller.Kp_xy", "-3"], ["Controller:", "parameter Kp_xy = -3.0: must be positive"]),
+    (["--set", "Helicopter.u7", "5"], ["Helicopter.u7: calculated by the FMU"]),
+    (["--set", "Nope.x", "1"], ["Nope.x: no such variable", "components: Controller, Helicopter, References"]),
+    (["--set", "Helicopter.q3", "up"], ["--set Helicopter.q3 up: the value must be a number"]),
+    (["--parameter-set", "nope"], ["parameter set 'nope' is not in", "nominal, plant_heavy, plant_light"]),
+    (["--step-size", "-0.01"], ["step size -0.01 s: must be positive"]),
+    (["--tolerance", "-1"], ["tolerance -1.0: must be positive"]),
+    (["--stop-time", "-5"], ["stop time -5.0 s: must be after the start time 0.0 s"]),
+    (["--output-interval", "0.015"], ["output interval 0.015 s: must be a multiple of the step size 0.01 s"]),
+    (["-o", "out.txt"], ["the suffix chooses the format, one of .csv, .mat"]),
+])
+def test_loop_user_errors_are_one_line(built, tmp_path, args, words):
+    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "0.5", "--no-progress", *args], tmp_path)
+    _one_line_error(r, *words)
+
+
+def test_loop_files_that_are_not_an_ssp(built, tmp_path):
+    _one_line_error(_run([LOOP, str(built["Helicopter"])], tmp_path), "is not an SSP 1.0 archive")
+    _one_line_error(_run([LOOP, str(tmp_path / "HelicoptrLoop.ssp")], tmp_path), "HelicoptrLoop.ssp: no such file")
+    r = _run([LOOP, str(tmp_path / "nothing.ssp"), "--debug"], tmp_path)
+    assert r.returncode != 0 and "Traceback" in r.stderr          # --debug shows it
+
+
+def test_linearize_refuses_what_the_fmu_refuses(tmp_path):
+    _one_line_error(_run([LIN, "--set", "m_F", "-1"], tmp_path), "parameter m_F = -1.0: must be positive")
+    _one_line_error(_run([LIN, "--set", "I_F11", "0"], tmp_path), "parameter I_F11 = 0.0: must be positive")
+    _one_line_error(_run([LIN, "--set", "nope", "1"], tmp_path), "unknown parameter(s): nope")
+    assert not (tmp_path / "linearization.json").exists()
+
+
+@pytest.mark.parametrize("content,words", [
+    ("time,q1_ref,q2_ref,q3_ref,q6_ref\n0,0,0,0,0\n5,1,0,0,0\n5,2,0,0,0\n", ["line 4: time 5.0 s is not after"]),
+    ("time,q1_ref,q2_ref,q3_ref,q6_ref\n2,0,0,0,0\n", ["line 2: the first row must be at time 0"]),
+    ("time,q1,q2\n0,1,2\n", ["line 1: the header must be time,q1_ref,q2_ref,q3_ref,q6_ref"]),
+    ("time,q1_ref,q2_ref,q3_ref,q6_ref\n0,0,0,0,0\n1,a,0,0,0\n", ["line 3: 1,a,0,0,0 is not 5 numbers"]),
+    ("time,q1_ref,q2_ref,q3_ref,q6_ref\n0,0,0,0,nan\n", ["line 2: expected 5 finite numbers"]),
+])
+def test_build_names_the_users_references_file_and_line(tmp_path, content, words):
+    f = tmp_path / "my_refs.csv"
+    f.write_text(content)
+    r = _run([*BUILD, "-o", str(tmp_path / "out"), "References", "--references", str(f)], tmp_path)
+    _one_line_error(r, str(f), *words)
+    r = _run([*BUILD, "-o", str(tmp_path / "out"), "References", "--references", str(tmp_path / "none.csv")], tmp_path)
+    _one_line_error(r, "none.csv: no such file")
+
+
+@pytest.mark.parametrize("cmd,words", [
+    ([LOOP], ["SSP", "--ordering", "gauss-seidel", "jacobi", "--no-progress", "default: 0.01",
+              "current folder", ".mat", "--output-interval"]),
+    ([*BUILD], ["native", "SSP", "time,q1_ref,q2_ref,q3_ref,q6_ref", "the first at time 0", "default:"]),
+    ([LIN], ["C (12 x 12", "current folder", "ss(A, B, C, D", "default: linearization.json"]),
+    ([sys.executable, "-m", "helifmu.fmi.docs"], ["Markdown", "Controller"]),
+])
+def test_help_says_what_each_command_does_and_where_it_writes(cmd, words, tmp_path):
+    r = _run([*cmd, "--help"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    text = " ".join(r.stdout.split())
+    for w in words:
+        assert w in text, (w, text)
+
+
+def test_results_go_where_the_user_is_thinned_and_in_either_format(built, tmp_path):
+    """By default ./HelicopterLoop.csv and .png in the current folder (a plain header, one
+    row per output interval); a .mat file holds time and a struct per component."""
+    from scipy.io import loadmat
+
+    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "2", "--output-interval", "0.1",
+              "--no-progress"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    csv = tmp_path / "HelicopterLoop.csv"
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "Helicopter.q1" in header
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(data[:, 0], np.arange(21) * 0.1, atol=1e-9)
+    assert (tmp_path / "HelicopterLoop.png").stat().st_size > 10_000
+    mat = tmp_path / "run.mat"
+    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "2", "-o", str(mat), "--no-progress",
+              "--no-plot"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    m = loadmat(str(mat), squeeze_me=True)
+    q1 = m["Helicopter"]["q1"].item()
+    np.testing.assert_allclose(q1, data[:, header.index("Helicopter.q1")][:1].tolist() + list(q1[1:]))
+    assert len(m["time"]) == 201 and q1.shape == (201,)
+    np.testing.assert_allclose(q1[::10], data[:, header.index("Helicopter.q1")], rtol=0, atol=1e-12)
+
+
+def test_docs_prints_the_readme_tables(tmp_path):
+    r = _run([sys.executable, "-m", "helifmu.fmi.docs"], tmp_path)
+    assert r.returncode == 0 and r.stdout.startswith("| vr | name |") and "`m_F`" in r.stdout
+    r = _run([sys.executable, "-m", "helifmu.fmi.docs", "Nope"], tmp_path)
+    assert r.returncode == 2 and "unknown model(s) Nope" in r.stderr
