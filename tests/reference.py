@@ -112,9 +112,15 @@ REFERENCE_INPUTS = {"f_MR3": 82.0, "t_MR1": 0.05, "t_MR2": -0.04, "t_MR3": 0.02,
 
 def write_reference(path, stop_time=5.0, dt=0.01):
     """The reference result shipped beside the models: this independent model, integrated at
-    1e-13, on the scenario above (default parameters)."""
-    from helifmu.variables import INPUTS, STATES
+    1e-13, on the scenario above (default parameters): ``<path>`` with a plain header and
+    every output of the FMU (q7 = omega_MR t and u7 = omega_MR by the constraint (15)), its
+    inputs ``*_ref_in.csv`` (for fmpy simulate --input-file), ``*_ref.opt`` (the FMI
+    cross-check's experiment) and ``*_ref.md`` (the scenario, in words)."""
+    from pathlib import Path
 
+    from helifmu.variables import DEFAULTS, HELICOPTER, INPUTS, STATES
+
+    path = Path(path)
     q0 = [REFERENCE_START[n] for n in STATES[:6]]
     u0 = [REFERENCE_START[n] for n in STATES[6:]]
     n = int(round(stop_time / dt))
@@ -122,16 +128,29 @@ def write_reference(path, stop_time=5.0, dt=0.01):
     x[:, 3] = np.unwrap(x[:, 3])   # roll and yaw continuous, as the FMU integrates them
     x[:, 5] = np.unwrap(x[:, 5])
     t = np.arange(n + 1) * dt
-    header = ("# Helicopter reference result: independent Newton-Euler rotation-matrix model (tests/reference.py), "
-              "scipy DOP853 at 1e-13; default parameters; start values "
-              + " ".join(f"{k}={v}" for k, v in REFERENCE_START.items()) + "; constant inputs "
-              + " ".join(f"{k}={v}" for k, v in REFERENCE_INPUTS.items()) + "\ntime," + ",".join(STATES))
-    np.savetxt(path, np.column_stack([t, x]), delimiter=",", header=header, comments="", fmt="%.12g")
-    inputs = str(path).replace("_ref.csv", "_ref_in.csv")     # for fmpy simulate --input-file
-    with open(inputs, "w") as fh:
+    omega = DEFAULTS["omega_MR"]
+    columns = {"time": t, **{s: x[:, i] for i, s in enumerate(STATES)}, "q7": omega * t, "u7": np.full_like(t, omega)}
+    outputs = HELICOPTER.names("output")                       # q1..q7, u1..u7, the FMU's order
+    np.savetxt(path, np.column_stack([columns[c] for c in ("time", *outputs)]), delimiter=",",
+               header=",".join(("time", *outputs)), comments="", fmt="%.12g")
+    stem = str(path)[:-len("_ref.csv")]
+    with open(stem + "_ref_in.csv", "w") as fh:
         fh.write("time," + ",".join(REFERENCE_INPUTS) + "\n")
         for t_ in (0.0, stop_time):
             fh.write(f"{t_}," + ",".join(repr(v) for v in REFERENCE_INPUTS.values()) + "\n")
+    Path(stem + "_ref.opt").write_text(f"StartTime,0.0\nStopTime,{stop_time!r}\nStepSize,{dt!r}\nRelTol,1e-10\n")
+    Path(stem + "_ref.md").write_text(
+        f"# {path.name}: the Helicopter's reference result\n\n"
+        "What an importer of `Helicopter.fmu` should get, to about 1e-7, from an independent model "
+        "(Newton-Euler with a rotation matrix, `tests/reference.py`, scipy DOP853 at 1e-13).\n\n"
+        "- Parameters: the defaults.\n"
+        "- Start values: " + ", ".join(f"{k} = {v}" for k, v in REFERENCE_START.items()) + ".\n"
+        "- Inputs, constant (also in `Helicopter_ref_in.csv`): "
+        + ", ".join(f"{k} = {v}" for k, v in REFERENCE_INPUTS.items()) + ".\n"
+        f"- From 0 to {stop_time:g} s, every {dt:g} s, relative tolerance 1e-10 (`Helicopter_ref.opt`).\n"
+        "- Columns: time, then every output of the FMU (q1..q7, u1..u7).\n\n"
+        "Compare a tool's result (any CSV with a time column and these names):\n\n"
+        "    helifmu-compare mine.csv models/Helicopter_ref.csv\n")
 
 
 if __name__ == "__main__":

@@ -122,3 +122,24 @@ def test_docs_prints_the_readme_tables(tmp_path):
     assert r.returncode == 0 and r.stdout.startswith("| vr | name |") and "`m_F`" in r.stdout
     r = _run([sys.executable, "-m", "helifmu.fmi.docs", "Nope"], tmp_path)
     assert r.returncode == 2 and "unknown model(s) Nope" in r.stderr
+
+
+def test_compare_prints_the_largest_difference_per_column(built, tmp_path):
+    """The README's check of a tool against models/Helicopter_ref.csv, with fmpy as the tool."""
+    fmpy = str(BIN / "fmpy")
+    start = "q1 0.5 q2 -0.5 q3 1.0 q4 0.1 q5 -0.1 q6 0.2 u1 0.2 u2 0.1 u3 -0.1 u4 0.3 u5 -0.2 u6 0.4".split()
+    r = _run([fmpy, "simulate", str(built["Helicopter"]), "--input-file", str(REPO / "models" / "Helicopter_ref_in.csv"),
+              "--stop-time", "5", "--relative-tolerance", "1e-10", "--output-interval", "0.01",
+              "--output-file", "mine.csv", "--start-values", *start], tmp_path)
+    assert r.returncode == 0, r.stderr
+    compare = str(BIN / "helifmu-compare")
+    r = _run([compare, "mine.csv", str(REPO / "models" / "Helicopter_ref.csv"), "--tolerance", "1e-7"], tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| q") or line.startswith("| u")]
+    assert len(rows) == 14 and all(float(line.split("|")[2]) < 1e-7 for line in rows)
+    # a result that is off is seen
+    off = (tmp_path / "mine.csv").read_text().replace("\n0.01,", "\n0.01,9", 1)
+    (tmp_path / "off.csv").write_text(off)
+    r = _run([compare, "off.csv", str(REPO / "models" / "Helicopter_ref.csv"), "--tolerance", "1e-7"], tmp_path)
+    assert r.returncode == 1
+    _one_line_error(_run([compare, "none.csv", "mine.csv"], tmp_path), "none.csv: no such file")

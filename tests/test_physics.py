@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from helifmu.variables import DEFAULTS, STATES
+from helifmu.variables import HELICOPTER, DEFAULTS, STATES
 from reference import NewtonEuler, angle_difference, rotation_body123
 
 G = DEFAULTS["g"]
@@ -151,15 +151,17 @@ def test_agrees_with_newton_euler_rotation_matrix_model(instance, seed):
 @pytest.mark.parametrize("model", ["Helicopter", "HelicopterNE"])
 def test_reproduces_the_reference_result_shipped_in_models(built, model):
     """models/Helicopter_ref.csv (the independent model at 1e-13, see tests/reference.py):
-    what an importer should get with the scenario in its header."""
+    what an importer should get with the scenario of Helicopter_ref.md; a plain header
+    (MATLAB's readtable, OpenModelica's CSV reader) and every output of the FMU."""
     from pathlib import Path
     from reference import REFERENCE_INPUTS, REFERENCE_START
 
     ref_path = Path(__file__).resolve().parents[1] / "models" / "Helicopter_ref.csv"
-    ref = np.genfromtxt(ref_path, delimiter=",", names=True, skip_header=1)
+    assert ref_path.read_text().splitlines()[0] == "time," + ",".join(HELICOPTER.names("output"))
+    ref = np.genfromtxt(ref_path, delimiter=",", names=True)
     names = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]
     inputs = np.array([(0.0, *REFERENCE_INPUTS.values()), (5.0, *REFERENCE_INPUTS.values())], dtype=names)
     res = simulate_fmu(built[model], stop_time=5.0, output_interval=0.01, start_values=REFERENCE_START,
                        input=inputs, relative_tolerance=1e-10)
-    for name in STATES:
+    for name in HELICOPTER.names("output"):
         np.testing.assert_allclose(res[name], ref[name], rtol=0, atol=2e-7, err_msg=name)
