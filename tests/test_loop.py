@@ -251,3 +251,21 @@ def test_a_refused_step_in_ecos_neither_hangs_nor_crashes(built, loop):
 
     t, q5 = isolated(_ecos_discard, built[loop], timeout=60)
     assert t == pytest.approx(1.0) and q5 == 1.5707
+
+
+def test_real_time_paces_each_step_to_the_wall_clock(built):
+    """--real-time: 2 s of the native loop take 2 s of wall time (never less; at most 0.5 s
+    more on a loaded machine), with the task execution time per step and the overruns
+    reported, and the same results as without pacing."""
+    import time as clock
+
+    ssp = built["native/HelicopterLoop"]
+    t0 = clock.perf_counter()
+    paced = Master(ssp).run(2.0, real_time=True)
+    wall = clock.perf_counter() - t0
+    assert 2.0 <= paced.timing["wall_time_s"] <= wall < 2.5 + 1.0      # + instantiation
+    assert paced.timing["steps"] == 200 and paced.timing["overruns"] <= 20
+    assert 0 < paced.timing["tet_mean_s"] <= paced.timing["tet_p99_s"] <= paced.timing["tet_max_s"]
+    free = Master(ssp).run(2.0)
+    assert free.timing is None
+    np.testing.assert_array_equal(paced["Helicopter.q1"], free["Helicopter.q1"])

@@ -52,6 +52,7 @@ class Result:
     wall_time: float
     step_times: dict[str, float] | None = None   # wall time in each component's doStep
     stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
+    timing: dict | None = None   # with real_time: the task execution time per step, the overruns
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -152,7 +153,7 @@ class Master:
         self.parameters = {**(self.system.parameter_sets.get(name, {}) if name else {}), **(values or {})}
 
     def run(self, stop_time: float | None = None, progress: bool = False, sink=None,
-            output_interval: float | None = None) -> Result:
+            output_interval: float | None = None, real_time: bool = False) -> Result:
         """Simulate from the system's start time to *stop_time* (default: the SSD's).
 
         Parameters
@@ -163,6 +164,10 @@ class Master:
             and returned in the :class:`Result`.
         output_interval : float, optional
             Record every this many seconds, a multiple of the step size (default: every step).
+        real_time : bool
+            Pace each communication step to the wall clock (a step from t ends no earlier than
+            t + h after the start); the Result's ``timing`` then holds the task execution time
+            per step (mean, 99th percentile, max) and the overruns.
 
         Returns
         -------
@@ -192,7 +197,7 @@ class Master:
             comps = [_Component(n, work / "ssp" / src, work / "fmus")
                      for n, src in self.system.components.items()]
             try:
-                return self._simulate(comps, start, h, n_steps, progress, sink, every)
+                return self._simulate(comps, start, h, n_steps, progress, sink, every, real_time)
             except FMICallException as e:   # an FMU refused a call: its own words
                 c = next((c for c in comps if any(s >= fmi2Error for s, _ in c.log)), None)
                 if c is None:
@@ -243,7 +248,7 @@ class Master:
                 values += [v[i] for i in outs]
             c.slave.setReal(c.input_vrs, values)
 
-    def _simulate(self, comps, start, h, n_steps, progress, sink, every):
+    def _simulate(self, comps, start, h, n_steps, progress, sink, every, real_time=False):
         t_wall = _time.perf_counter()
         self._wire(comps)
         for c in comps:
@@ -270,9 +275,12 @@ class Master:
         clock = _time.perf_counter
         spent = [0.0] * len(comps)
         stopped = None
+        pacer = _Pacer(h, n_steps) if real_time else None
         try:
             for k in range(n_steps):
                 t = start + k * h
+                if pacer:
+                    pacer.begin(k)
                 try:
                     if gauss_seidel:
                         for i, c in enumerate(comps):
@@ -301,6 +309,8 @@ class Master:
                     break
                 if (k + 1) % every == 0 or k + 1 == n_steps:
                     sink.write(start + (k + 1) * h, [v for c in comps for v in c.values])
+                if pacer:
+                    pacer.end(k)
                 if bar:
                     bar.update(t + h)
         finally:
@@ -308,7 +318,41 @@ class Master:
                 bar.close()
             time, values = sink.close()
         return Result(time, values, _time.perf_counter() - t_wall,
-                      {c.name: spent[i] for i, c in enumerate(comps)}, stopped)
+                      {c.name: spent[i] for i, c in enumerate(comps)}, stopped, pacer.report() if pacer else None)
+
+
+class _Pacer:
+    """Real-time pacing: step k may not end before k + 1 steps of wall time from the start;
+    the task execution time of a step (its FMI calls and recording, before any wait) is
+    measured, and a step that ends after its deadline is an overrun (the next one starts
+    at once: the loop catches up instead of drifting)."""
+
+    def __init__(self, h: float, n_steps: int):
+        self.h, self.t0, self.tet, self.overruns = h, _time.perf_counter(), np.empty(n_steps), 0
+        self.k = 0
+
+    def begin(self, k):
+        self.started = _time.perf_counter()
+
+    def end(self, k):
+        now = _time.perf_counter()
+        self.tet[k], self.k = now - self.started, k + 1
+        deadline = self.t0 + (k + 1) * self.h
+        if now > deadline:
+            self.overruns += 1
+            return
+        while True:   # sleep most of the way, then wait out the rest
+            left = deadline - _time.perf_counter()
+            if left <= 0:
+                break
+            _time.sleep(left - 0.0005 if left > 0.001 else 0)
+
+    def report(self) -> dict:
+        tet = self.tet[:self.k]
+        return {"steps": int(self.k), "step_size_s": self.h, "wall_time_s": _time.perf_counter() - self.t0,
+                "tet_mean_s": float(tet.mean()) if len(tet) else 0.0,
+                "tet_p99_s": float(np.percentile(tet, 99)) if len(tet) else 0.0,
+                "tet_max_s": float(tet.max()) if len(tet) else 0.0, "overruns": int(self.overruns)}
 
 
 #: The most rows a sink keeps in memory for the figure.
@@ -496,6 +540,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="record every this many s, a multiple of the step size (default: every step)")
     ap.add_argument("--plot", type=Path, help="the figure, PNG (default: beside the results, .png)")
     ap.add_argument("--no-plot", action="store_true", help="write no figure")
+    ap.add_argument("--real-time", action="store_true",
+                    help="pace each communication step to the wall clock (a software- or hardware-in-the-loop "
+                         "bench), and report the task execution time per step and the overruns (also in "
+                         "<results>.timing.json)")
     ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     return ap
@@ -515,7 +563,7 @@ def _main(argv) -> int:
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
                     args.tolerance, initial_exchange=not args.no_initial_exchange)
     result = master.run(args.stop_time, progress=not args.no_progress, sink=SINKS[out.suffix.lower()](out),
-                        output_interval=args.output_interval)
+                        output_interval=args.output_interval, real_time=args.real_time)
     if result.stopped:
         print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
     settings = [args.ssp.name, args.ordering, f"step {args.step_size:g} s",
@@ -525,6 +573,15 @@ def _main(argv) -> int:
     if not args.no_plot:
         png = plot(result, args.plot or out.with_suffix(".png"), ", ".join(settings))
         lines.append(f"plot:    {png}")
+    if result.timing:
+        import json
+
+        timing = out.with_suffix(".timing.json")
+        timing.write_text(json.dumps(result.timing, indent=1))
+        tm = result.timing
+        lines.append(f"real time: task execution time per step mean {tm['tet_mean_s'] * 1e6:.0f} µs, 99th "
+                     f"percentile {tm['tet_p99_s'] * 1e6:.0f} µs, max {tm['tet_max_s'] * 1e6:.0f} µs of "
+                     f"{args.step_size * 1e3:g} ms; {tm['overruns']} overruns in {tm['steps']} steps ({timing})")
     span = result.time[-1] - result.time[0]
     print(f"{int(round(span / args.step_size))} steps of {args.step_size:g} s in {result.wall_time:.2f} s wall "
           f"time ({span / max(result.wall_time, 1e-9):.0f}x real time)\n" + "\n".join(lines))
