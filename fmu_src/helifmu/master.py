@@ -53,6 +53,7 @@ class Result:
     step_times: dict[str, float] | None = None   # wall time in each component's doStep
     stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
+    parameters: dict | None = None   # every component's parameters after initialization
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -265,8 +266,13 @@ class Master:
                 self._transfer(c, comps)
             c.slave.exitInitializationMode()
             c.phase = "initialized"
+        parameters = {}
         for c in comps:
             c.read_outputs()
+            names_p = [v.name for v in c.md.modelVariables if v.causality == "parameter"]
+            if names_p:
+                parameters.update({f"{c.name}.{n}": v for n, v in
+                                   zip(names_p, c.slave.getReal([c.vr[n] for n in names_p]))})
         names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
         sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
         sink.write(start, [v for c in comps for v in c.values])
@@ -318,7 +324,8 @@ class Master:
                 bar.close()
             time, values = sink.close()
         return Result(time, values, _time.perf_counter() - t_wall,
-                      {c.name: spent[i] for i, c in enumerate(comps)}, stopped, pacer.report() if pacer else None)
+                      {c.name: spent[i] for i, c in enumerate(comps)}, stopped, pacer.report() if pacer else None,
+                      parameters)
 
 
 class _Pacer:
@@ -477,33 +484,118 @@ class _Progress:
 
 
 def plot(result: Result, path: Path, title: str = "") -> Path:
-    """PNG of q1..q6 against the references and of the six Helicopter inputs."""
+    """The figure of a helicopter loop (PNG): positions and attitude (degrees) against the
+    references; the tracking errors (cm, degrees); the tilt against tilt_max; velocities;
+    the commands with their saturation limits; the step-response numbers of every step
+    beside them. Any other system: each output against time."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = result.time
-    fig, axes = plt.subplots(4, 3, figsize=(14, 11), sharex=True)
-    states = [("q1", "m", "q1_ref"), ("q2", "m", "q2_ref"), ("q3", "m", "q3_ref"),
-              ("q4", "rad", None), ("q5", "rad", None), ("q6", "rad", "q6_ref")]
-    for ax, (name, unit, ref) in zip(axes[:2].flat, states):
-        ax.plot(t, result[f"Helicopter.{name}"], label=name)
-        if ref and f"References.{ref}" in result.values:
-            ax.plot(t, result[f"References.{ref}"], "--", label=ref)
-        ax.set_ylabel(f"{name} [{unit}]")
-        ax.legend(loc="best", fontsize=8)
-        ax.grid(True, alpha=0.3)
-    inputs = [("f_MR3", "N"), ("t_MR1", "N.m"), ("t_MR2", "N.m"),
-              ("t_MR3", "N.m"), ("f_TR2", "N"), ("t_TR2", "N.m")]
-    for ax, (name, unit) in zip(axes[2:].flat, inputs):
-        ax.plot(t, result[f"Controller.{name}"], color="C2")
-        ax.set_ylabel(f"{name} [{unit}]")
-        ax.grid(True, alpha=0.3)
+    from .metrics import step_metrics, table
+
+    t, v = result.time, result.values
+    if "Helicopter.q1" not in v or "Controller.f_MR3" not in v:
+        return _plot_outputs(result, path, title)
+    deg = np.degrees
+    p = result.parameters or {}
+    fig, axes = plt.subplots(5, 3, figsize=(15, 16), sharex=True)
+
+    def ref(name):
+        return v.get(f"References.{name}")
+
+    for ax, n in zip(axes[0], ("q1", "q2", "q3")):
+        ax.plot(t, v[f"Helicopter.{n}"], label=n)
+        if ref(f"{n}_ref") is not None:
+            ax.plot(t, ref(f"{n}_ref"), "--", label=f"{n}_ref")
+        ax.set_ylabel(f"{n} [m]")
+    for ax, n in zip(axes[1], ("q4", "q5", "q6")):
+        ax.plot(t, deg(v[f"Helicopter.{n}"]), label=n)
+        if n == "q6" and ref("q6_ref") is not None:
+            ax.plot(t, deg(ref("q6_ref")), "--", label="q6_ref")
+        ax.set_ylabel(f"{n} [deg]")
+    ax = axes[2][0]
+    if ref("q1_ref") is not None:
+        for n in ("q1", "q2", "q3"):
+            ax.plot(t, 100 * (v[f"Helicopter.{n}"] - ref(f"{n}_ref")), label=f"{n} - {n}_ref")
+        ax.set_ylim(-25, 25)
+    ax.axhspan(-2, 2, color="C2", alpha=0.1, label="±2 cm")
+    ax.set_ylabel("position error [cm]")
+    ax = axes[2][1]
+    if ref("q6_ref") is not None:
+        ax.plot(t, deg((v["Helicopter.q6"] - ref("q6_ref") + np.pi) % (2 * np.pi) - np.pi), label="q6 - q6_ref")
+        ax.set_ylim(-10, 10)
+    ax.axhspan(-1, 1, color="C2", alpha=0.1, label="±1 deg")
+    ax.set_ylabel("yaw error [deg]")
+    ax = axes[2][2]
+    ax.plot(t, deg(np.arccos(np.clip(np.cos(v["Helicopter.q4"]) * np.cos(v["Helicopter.q5"]), -1, 1))), label="tilt")
+    if "Controller.tilt_max" in p:
+        ax.axhline(deg(p["Controller.tilt_max"]), color="C3", ls=":", label="tilt_max")
+    ax.set_ylabel("tilt of f3 from n3 [deg]")
+    ax = axes[3][0]
+    for n in ("u1", "u2", "u3"):
+        ax.plot(t, v[f"Helicopter.{n}"], label=n)
+    if "Controller.v_max" in p:
+        ax.axhline(p["Controller.v_max"], color="C3", ls=":", label="v_max")
+    ax.set_ylabel("velocity of H_O [m/s]")
+    ax = axes[3][1]
+    for n in ("u4", "u5", "u6"):
+        ax.plot(t, deg(v[f"Helicopter.{n}"]), label=n)
+    ax.set_ylabel("angular velocity of F [deg/s]")
+    ax = axes[3][2]
+    ax.axis("off")
+    numbers = table(step_metrics(t, v)).splitlines()
+    text = "\n".join(line.replace("|", " ").replace("---:", "").strip() for line in numbers if "---" not in line)
+    ax.text(0.0, 1.0, "steps (settling: 2 cm, 1 deg)\n" + text, va="top", family="monospace", fontsize=7,
+            transform=ax.transAxes)
+    limits = {"f_MR3": [p.get("Controller.f_MR3_max"), 0.0]}
+    ax = axes[4][0]
+    ax.plot(t, v["Controller.f_MR3"], color="C2", label="f_MR3")
+    for lim in limits["f_MR3"]:
+        if lim is not None:
+            ax.axhline(lim, color="C3", ls=":")
+    ax.set_ylabel("f_MR3 [N] (limits dotted)")
+    ax = axes[4][1]
+    for n in ("t_MR1", "t_MR2", "t_MR3", "t_TR2"):
+        ax.plot(t, v[f"Controller.{n}"], label=n)
+    if "Controller.t_MR_max" in p:
+        for sgn in (1, -1):
+            ax.axhline(sgn * p["Controller.t_MR_max"], color="C3", ls=":")
+    ax.set_ylabel("torques [N.m] (±t_MR_max dotted)")
+    ax = axes[4][2]
+    ax.plot(t, v["Controller.f_TR2"], color="C2", label="f_TR2")
+    if "Controller.f_TR2_max" in p:
+        for sgn in (1, -1):
+            ax.axhline(sgn * p["Controller.f_TR2_max"], color="C3", ls=":")
+    ax.set_ylabel("f_TR2 [N] (±f_TR2_max dotted)")
+    for ax in axes.flat:
+        if ax.axison:
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="best", fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title or "Helicopter closed loop")
+    fig.tight_layout(rect=(0, 0, 1, 0.985))
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return Path(path)
+
+
+def _plot_outputs(result: Result, path: Path, title: str) -> Path:
+    import matplotlib.pyplot as plt
+
+    names = list(result.values)[:24]
+    cols = 4
+    fig, axes = plt.subplots(max(1, -(-len(names) // cols)), cols, figsize=(16, 2.5 * -(-len(names) // cols)),
+                             sharex=True, squeeze=False)
+    for ax, n in zip(axes.flat, names):
+        ax.plot(result.time, result.values[n])
+        ax.set_ylabel(n, fontsize=7)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return Path(path)
 
@@ -566,10 +658,19 @@ def _main(argv) -> int:
                         output_interval=args.output_interval, real_time=args.real_time)
     if result.stopped:
         print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
+    from .metrics import step_metrics, table
+
+    metrics = step_metrics(result.time, result.values)
+    if metrics:
+        import json
+
+        steps_json = out.with_suffix(".steps.json")
+        steps_json.write_text(json.dumps(metrics, indent=1))
+        print(table(metrics))
     settings = [args.ssp.name, args.ordering, f"step {args.step_size:g} s",
                 f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
                 *(f"{n} = {v:g}" for n, v in values.items())]
-    lines = [f"results: {out}"]
+    lines = [f"results: {out}" + (f" (steps: {out.with_suffix('.steps.json')})" if metrics else "")]
     if not args.no_plot:
         png = plot(result, args.plot or out.with_suffix(".png"), ", ".join(settings))
         lines.append(f"plot:    {png}")
