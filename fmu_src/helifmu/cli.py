@@ -13,6 +13,18 @@ class UserError(ValueError):
     """A mistake of the user's; the message names the thing and the rule."""
 
 
+def named_numbers(pairs, option: str = "--set") -> dict[str, float]:
+    """``{name: value}`` from ``[(name, text), ...]`` of *option*; a text that is not a
+    number is a :class:`UserError` naming both."""
+    values = {}
+    for name, text in pairs:
+        try:
+            values[name] = float(text)
+        except ValueError:
+            raise UserError(f"{option} {name} {text}: the value must be a number") from None
+    return values
+
+
 def run(prog: str, main, argv=None) -> int:
     """``main(argv)``, with a :class:`UserError` (or a missing file) as one line and status 2."""
     argv = sys.argv[1:] if argv is None else list(argv)

@@ -92,7 +92,7 @@ def write(result: dict, json_path: Path | None, mat_path: Path | None) -> None:
 
 
 def _main(argv) -> int:
-    from .cli import UserError
+    from .cli import UserError, named_numbers
 
     ap = argparse.ArgumentParser(
         prog="helifmu-linearize", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
@@ -109,12 +109,7 @@ def _main(argv) -> int:
     ap.add_argument("--mat", type=Path, help="also write a MATLAB .mat file with A, B, C, D, f0 and the names")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = ap.parse_args(argv)
-    params = {}
-    for name, value in args.set:
-        try:
-            params[name] = float(value)
-        except ValueError:
-            raise UserError(f"--set {name} {value}: the value must be a number") from None
+    params = named_numbers(args.set)
     try:
         result = linearize(**params)
     except ValueError as e:   # a parameter the FMU would refuse, in its words

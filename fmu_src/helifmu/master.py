@@ -466,7 +466,8 @@ class _Progress:
     def update(self, t: float, final: bool = False):
         self.t = t
         now = _time.perf_counter()
-        if not final and now - self.shown < (0.2 if self.tty else 10.0):
+        wait = 0.2 if self.tty else (1.0 if self.shown == self.t0 else 10.0)   # a log: after 1 s, then every 10 s
+        if not final and now - self.shown < wait:
             return
         self.shown = now
         done = (t - self.start) / (self.stop - self.start)
@@ -642,13 +643,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _main(argv) -> int:
+    from .cli import named_numbers
+
     args = _parser().parse_args(argv)
-    values = {}
-    for name, value in args.set:
-        try:
-            values[name] = float(value)
-        except ValueError:
-            raise UserError(f"--set {name} {value}: the value must be a number") from None
+    values = named_numbers(args.set)
     out = args.output or Path.cwd() / f"{args.ssp.stem}.csv"
     if out.suffix.lower() not in SINKS:
         raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
