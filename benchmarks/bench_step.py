@@ -21,7 +21,7 @@ from fmpy.fmi2 import FMU2Slave
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
-from helifmu.model import make_rhs  # noqa: E402
+from helifmu.coefficients import make_rhs  # noqa: E402
 from helifmu.variables import DEFAULTS, INPUTS, STATES  # noqa: E402
 
 H = 0.01

@@ -1,9 +1,9 @@
-"""Eqs. (14) and (34) with (30) as printed in the paper (MODEL.md), written out by hand: the
-reference that the generated equations are tested against."""
+"""Eqs. (14) and (34) with (30) as printed in the paper (and in each FMU's documentation),
+written out by hand: the reference that the generated equations are tested against."""
 from dataclasses import asdict
 
 from helifmu.codegen import Equations, rhs_function
-from helifmu.model import Coefficients
+from helifmu.coefficients import Coefficients
 from helifmu.variables import INPUTS, STATES
 
 #: (s_i = sin q_i, c_i = cos q_i). q7 is not a state here: by the constraint (15),

@@ -47,7 +47,7 @@ def euler_body123(R):
 
 
 class NewtonEuler:
-    """The reference model; ``p`` holds the parameters named as in MODEL.md."""
+    """The reference model; ``p`` holds the parameters named as in the README's variable table."""
 
     def __init__(self, **params):
         p = {**DEFAULTS, **params}

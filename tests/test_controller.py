@@ -12,7 +12,7 @@ from fmpy.fmi1 import FMICallException
 
 from helifmu.controller import ControllerError, FlightController
 from helifmu.fmi.build import build_all
-from helifmu.model import make_rhs
+from helifmu.coefficients import make_rhs
 from helifmu.variables import CONTROLLER, DEFAULTS, STATES
 
 ERROR = 3
@@ -129,9 +129,9 @@ def references_fmu(built, request):
     return built[request.param]
 
 
-@pytest.mark.parametrize("model", ["Controller", "References", "HelicopterNE", "native/Controller",
-                                   "native/References"])
-def test_loop_fmus_validate_and_document_every_variable(built, model):
+@pytest.mark.parametrize("model", [("native/" if k == "native" else "") + m.name for m, k in
+                                   __import__("helifmu.fmi.catalog", fromlist=["every_fmu"]).every_fmu()])
+def test_every_fmu_validates_and_documents_every_variable(built, model):
     from fmpy import read_model_description
     out = subprocess.run([str(__import__("pathlib").Path(__import__("sys").executable).with_name("fmpy")),
                           "validate", str(built[model])], capture_output=True, text=True)

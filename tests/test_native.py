@@ -28,7 +28,9 @@ def native_fmu(built):
     return built["native/Helicopter"]
 
 
-NATIVE = ("Helicopter", "Controller", "References")
+from helifmu.fmi.catalog import MODELS  # noqa: E402
+
+NATIVE = tuple(name for name, m in MODELS.items() if "native" in m.kinds)
 
 
 @pytest.mark.parametrize("model", NATIVE)

@@ -1,4 +1,4 @@
-"""A nonlinear flight controller for the helicopter of :mod:`helifmu.model`.
+"""A nonlinear flight controller for the helicopter of :mod:`helifmu.coefficients`.
 
 Sampled at each communication point and held in between (zero-order hold):
 
@@ -53,7 +53,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .model import Coefficients
+from .coefficients import Coefficients
 from .codegen import compile_function
 from .trace import Trace
 from .variables import CONTROLLER, CONTROLLER_BOUND, PARAMETERS, STATES
@@ -118,7 +118,7 @@ OMEGA_REF_MAX = 20.0
 
 def constants(p, ops=FLOAT) -> dict:
     """What the law needs from the parameters *p* besides the gains: the coefficients of
-    (6) and (30) (:meth:`helifmu.model.Coefficients.formulas`), ``tan_tilt`` and the
+    (6) and (30) (:meth:`helifmu.coefficients.Coefficients.formulas`), ``tan_tilt`` and the
     shaper's ``omega_ref``."""
     return {**Coefficients.formulas(p), "tan_tilt": ops.tan(p["tilt_max"]),
             "omega_ref": ops.min(0.9 * math.e * p["a_max"] / p["v_max"], OMEGA_REF_MAX)}
@@ -294,7 +294,7 @@ class FlightController:
 
     Raises
     ------
-    ControllerError, helifmu.model.ParameterError
+    ControllerError, helifmu.coefficients.ParameterError
         If a value breaks its rule (:meth:`helifmu.variables.Variable.rules`).
     """
 

@@ -14,7 +14,7 @@ import math
 import re
 
 from .codegen import Equations, compile_namespace
-from .model import MESSAGE_MAX_STEPS, MESSAGE_STEP_FLOOR
+from .coefficients import MESSAGE_MAX_STEPS, MESSAGE_STEP_FLOOR
 
 # Butcher tableau of DOPRI5.
 A21 = 1 / 5

@@ -5,7 +5,7 @@ deviations from hover: all states 0 (level, yaw 0, at rest) and f_MR3 = (m_F + m
 A and B are the Jacobians of (14), (34) there, symbolic in the parameters (written to the
 JSON as expressions too) and evaluated for the parameters given; the outputs y are all the
 states (C = I, D = 0), as the Helicopter FMU gives them. The parameters must keep the rules
-the FMU checks (the same table, :meth:`helifmu.model.Coefficients.from_parameters`).
+the FMU checks (the same table, :meth:`helifmu.coefficients.Coefficients.from_parameters`).
 
     helifmu-linearize [--set NAME VALUE ...] [-o linearization.json] [--mat linearization.mat]
 """
@@ -44,7 +44,7 @@ def linearize(**params: float) -> dict:
     """Numbers for the parameters *params* (defaults for the others), with the expressions."""
     import sympy as sm
 
-    from .model import Coefficients
+    from .coefficients import Coefficients
 
     values = {**DEFAULTS, **params}
     unknown = set(params) - set(PARAMETERS)

@@ -1,4 +1,4 @@
-"""The helicopter as a plain Python object: the dynamics of :mod:`helifmu.model` advanced in
+"""The helicopter as a plain Python object: the dynamics of :mod:`helifmu.coefficients` advanced in
 time by :class:`helifmu.integrator.DormandPrince`, with inputs held over each step.
 
 This is what the FMU's slave runs, and what tests and tools call without FMI::
@@ -18,7 +18,7 @@ import math
 
 from .codegen import rhs_function
 from .integrator import DormandPrince, IntegrationError, step_function
-from .model import MESSAGE_AT_SINGULARITY, MESSAGE_SINGULARITY, SINGULARITY_COS, Coefficients, bound_equations
+from .coefficients import MESSAGE_AT_SINGULARITY, MESSAGE_SINGULARITY, SINGULARITY_COS, Coefficients, bound_equations
 from .variables import DEFAULTS, PARAMETERS, STATES
 
 _Q5 = STATES.index("q5")
@@ -55,7 +55,7 @@ class HelicopterModel:
     derivation : str
         Which generated equations to run: ``kane`` (the paper's) or ``newton_euler``.
     **params
-        Parameters named as in MODEL.md; missing ones take the defaults.
+        Parameters named as in the README's variable table; missing ones take the defaults.
 
     Attributes
     ----------

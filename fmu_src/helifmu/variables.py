@@ -3,7 +3,9 @@
 Each variable's name, value reference, causality, variability, initial, start, unit and
 description is written here once. The slave code, modelDescription.xml, the FMU's
 documentation and the README table are all generated from these tables (the same idea as
-the Modelica Reference-FMUs' ``config.h``). Names follow ``MODEL.md`` and the paper.
+the Modelica Reference-FMUs' ``config.h``). Names follow the paper. This table is the
+interface contract of every FMU (the README's "Variables of" tables are printed from it):
+names and value references never change, new variables are appended.
 
 Only the standard library is used: this module runs inside the FMU.
 """
@@ -39,7 +41,7 @@ class Variable:
     Parameters
     ----------
     name : str
-        Exact name of the interface contract (MODEL.md).
+        Exact name of the interface contract (this table; the README prints it).
     causality : str
         ``parameter``, ``input`` or ``output``.
     variability : str
@@ -156,7 +158,8 @@ def _state(name, unit, description):
     return Variable(name, "output", "continuous", unit, description, 0.0, "exact")
 
 
-#: Default parameters of MODEL.md: an X-Cell 60 class vehicle, O at the fuselage's centre of mass.
+#: Default parameters: an X-Cell 60 class vehicle (8.2 kg, rotor radius 0.775 m, about 1600 rpm),
+#: O at the fuselage's centre of mass.
 HELICOPTER = Table((
     _param("m_F", "kg", 7.6, "Fuselage mass", positive=True),
     _param("m_MR", "kg", 0.6, "Main rotor mass", positive=True),

@@ -6,8 +6,8 @@ import html
 import inspect
 import sys
 
-from ..model import SINGULARITY_COS
-from ..variables import CONTROLLER, HELICOPTER, REFERENCES, Table
+from ..coefficients import SINGULARITY_COS
+from ..variables import HELICOPTER, Table
 
 #: The equations as the FMU implements them (paper numbering), for people to read.
 EQUATIONS = """\
@@ -142,7 +142,18 @@ def index_html(model_name: str, description: str, table: Table = HELICOPTER, sec
 """
 
 
-TABLES = {"Helicopter": HELICOPTER, "Controller": CONTROLLER, "References": REFERENCES}
+def _tables() -> dict:
+    """The variable tables by the first model of the catalog that has each (HelicopterNE
+    shares the Helicopter's)."""
+    from .catalog import MODELS
+    tables = {}
+    for name, model in MODELS.items():
+        if all(model.table is not t for t in tables.values()):
+            tables[name] = model.table
+    return tables
+
+
+TABLES = _tables()
 
 
 def main(argv=None) -> int:

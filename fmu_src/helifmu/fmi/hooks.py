@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..controller import STATE_NAMES, ControllerError, FlightController
 from ..integrator import IntegrationError
-from ..model import ParameterError
+from ..coefficients import ParameterError
 from ..plant import HelicopterModel
 from ..variables import CONTROLLER, HELICOPTER, PARAMETERS, REFERENCES, STATES, Table
 

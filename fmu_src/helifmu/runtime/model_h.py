@@ -15,7 +15,7 @@ import importlib
 
 from ..controller import CONSTANT_NAMES, LAW_OUTPUTS, REFERENCE_NAMES, STATE_NAMES, constants, trace_law
 from ..equations import load
-from ..model import (MESSAGE_AT_SINGULARITY, MESSAGE_MAX_STEPS, MESSAGE_SINGULARITY, MESSAGE_STEP_FLOOR,
+from ..coefficients import (MESSAGE_AT_SINGULARITY, MESSAGE_MAX_STEPS, MESSAGE_SINGULARITY, MESSAGE_STEP_FLOOR,
                      SINGULARITY_COS, Coefficients)
 from ..trace import Trace
 from ..variables import CONTROLLER, HELICOPTER, INPUTS, PARAMETERS, REFERENCES, STATES

@@ -1,4 +1,4 @@
-"""Equations of motion of the seed paper's helicopter (Kane's method).
+"""The coefficients (30) of the seed paper's helicopter and the parameters' rules.
 
 Fuselage F plus constant-speed main rotor MR; equation numbers are the paper's:
 (6) centre of mass H_O, (14) kinematic differential equations, (30) coefficients,

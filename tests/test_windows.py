@@ -1,0 +1,81 @@
+"""The native win64 DLLs, run: under Wine, by a small host cross-compiled with MinGW-w64
+(tests/c_host/fmu_run.c, the same source as its linux64 build). Each native FMU loads with
+a ``file:///Z:/...`` resource URI, runs the same scenario as on linux64 to 1e-12, takes a
+state serialized on linux64 and continues from it as linux64 does, and refuses a bad step.
+CI installs Wine (Debian's wine64) and MinGW-w64; elsewhere the tests are skipped."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+
+from conftest import REPO
+from helifmu.fmi.build import FMI_HEADERS
+from helifmu.fmi.catalog import MODELS
+
+WINE = shutil.which("wine64") or ("/usr/lib/wine/wine64" if Path("/usr/lib/wine/wine64").exists() else None)
+MINGW = shutil.which("x86_64-w64-mingw32-gcc")
+NATIVE = [name for name, m in MODELS.items() if "native" in m.kinds]
+if not (WINE and MINGW):
+    if os.environ.get("CI"):
+        raise RuntimeError("CI must install wine64 and MinGW-w64 (see .ci/run)")
+    pytest.skip("Wine or MinGW-w64 not installed: the win64 binaries cannot be run here", allow_module_level=True)
+
+#: A scenario per model: (values set before initialization, outputs printed), by name.
+SCENARIOS = {
+    "Helicopter": ({"q3": 10.0, "q4": 0.1, "u4": 0.3, "u5": -0.2, "u6": 0.4, "f_MR3": 82.0, "t_MR1": 0.05,
+                    "f_TR2": 1.5}, ["q1", "q2", "q3", "q4", "q5", "q6", "u1", "u4", "u5", "u6", "q7"]),
+    "Controller": ({"q1": 0.5, "q3": -0.2, "q6": 0.3, "u4": 0.1, "q1_ref": 1.0, "q6_ref": 1.0},
+                   ["f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2"]),
+    "References": ({}, ["q1_ref", "q2_ref", "q3_ref", "q6_ref"]),
+}
+
+
+@pytest.fixture(scope="module")
+def hosts(tmp_path_factory):
+    """fmu_run for linux64 (cc) and win64 (MinGW-w64), and a Wine prefix of its own."""
+    folder = tmp_path_factory.mktemp("fmu_run")
+    src = str(REPO / "tests" / "c_host" / "fmu_run.c")
+    subprocess.run(["cc", "-std=c99", "-O2", f"-I{FMI_HEADERS}", src, "-o", str(folder / "fmu_run"), "-ldl"],
+                   check=True)
+    subprocess.run([MINGW, "-std=c99", "-O2", f"-I{FMI_HEADERS}", src, "-o", str(folder / "fmu_run.exe"),
+                    "-static-libgcc"], check=True)
+    env = {**os.environ, "WINEPREFIX": str(folder / "wineprefix"), "WINEDEBUG": "-all"}
+    return {"linux": [str(folder / "fmu_run")], "wine": [WINE, str(folder / "fmu_run.exe")], "env": env}
+
+
+def _run(hosts, platform, fmu, unzip, steps, values, outputs, env=None):
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    args = [f"{vr[n]}={v!r}" for n, v in values.items()] + [f"@{vr[n]}" for n in outputs]
+    r = subprocess.run([*hosts[platform], str(unzip), md.coSimulation.modelIdentifier, md.guid, str(steps), "0.01",
+                        *args], capture_output=True, text=True, timeout=180, env={**hosts["env"], **(env or {})})
+    assert r.returncode == 0, (platform, r.stdout, r.stderr)
+    lines = dict(line.split(" ", 1) for line in r.stdout.strip().splitlines())
+    return (np.array([float(x) for x in lines.get("values", "").split()]), float(lines["time"]),
+            int(lines["bad_step_status"]))
+
+
+@pytest.mark.parametrize("model", NATIVE)
+def test_the_win64_dll_runs_as_the_linux64_library(built, model, hosts, tmp_path):
+    fmu = built[f"native/{model}"]
+    unzip = Path(extract(str(fmu), unzipdir=str(tmp_path / "fmu")))
+    assert (unzip / "binaries" / "win64" / f"{model}.dll").exists()
+    values, outputs = SCENARIOS[model]
+    linux, t_l, bad_l = _run(hosts, "linux", fmu, unzip, 150, values, outputs)
+    windows, t_w, bad_w = _run(hosts, "wine", fmu, unzip, 150, values, outputs)
+    np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-12)
+    assert t_w == t_l and bad_l == bad_w == 3     # a bad step: fmi2Error on both
+    # a state serialized on linux64, continued on win64: as linux64 continues it
+    state = tmp_path / "state.bin"
+    _run(hosts, "linux", fmu, unzip, 100, values, [], env={"STATE_OUT": str(state)})
+    after_l, t_al, _ = _run(hosts, "linux", fmu, unzip, 50, values, outputs, env={"STATE_IN": str(state)})
+    after_w, t_aw, _ = _run(hosts, "wine", fmu, unzip, 50, values, outputs, env={"STATE_IN": str(state)})
+    np.testing.assert_allclose(after_w, after_l, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(after_l, linux, rtol=1e-9, atol=1e-9)   # 100 + 50 steps are the 150
+    assert t_aw == t_al == pytest.approx(1.5)
