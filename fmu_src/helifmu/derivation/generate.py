@@ -80,6 +80,36 @@ def to_c(derivatives: dict[str, sm.Expr]) -> tuple[tuple, tuple]:
             tuple((t, sm.ccode(e, standard="c99")) for t, e in code))
 
 
+def jacobian_c(derivatives: dict[str, sm.Expr]) -> tuple[tuple, tuple]:
+    """The Jacobian of the derivatives with respect to the states and the inputs, for the
+    native FMU's directional derivatives (FMI 2.0 Model Exchange):
+
+    - the nonzero pattern, ``((row, column), ...)``: rows in the order of STATES, columns
+      STATES then INPUTS; an entry is nonzero where it is at random points (a symbol that
+      cancels is not a dependency);
+    - C99 assignments with common subexpressions, ``J<row>_<column>`` the entries, over the
+      state, input and parameter names.
+    """
+    import random
+
+    knowns = [sm.Symbol(n, real=True) for n in (*STATES, *INPUTS)]
+    rows = [derivatives[n] for n in STATES]
+    entries = {}
+    rng = random.Random(1)
+    symbols = sorted(set().union(*(e.free_symbols for e in rows)), key=str)
+    points = [{x: rng.uniform(0.3, 1.1) for x in symbols} for _ in range(3)]
+    for i, expr in enumerate(rows):
+        for j, x in enumerate(knowns):
+            d = sm.diff(expr, x)
+            if d != 0 and any(abs(complex(d.evalf(subs=pt))) > 1e-12 for pt in points):
+                entries[(i, j)] = d
+    pattern = tuple(sorted(entries))
+    temporaries, reduced = sm.cse([entries[k] for k in pattern], symbols=sm.numbered_symbols("jw"), order="none")
+    code = [(str(t), sm.ccode(e, standard="c99")) for t, e in temporaries]
+    code += [(f"J{i}_{j}", sm.ccode(e, standard="c99")) for (i, j), e in zip(pattern, reduced)]
+    return pattern, tuple(code)
+
+
 def _inline_single_use(assignments):
     """Put temporaries that are used once back into the expression that uses them (fewer
     assignments make faster Python), then print."""
@@ -117,7 +147,11 @@ def module_source(eq: Equations, c_code, name: str, source_hash: str, derivation
             f"#: The same in C99, for the native FMU: (constants, code).\n"
             f"C_CONSTANTS = (\n{block(c_code[0])})\n"
             f"C_CODE = (\n{block(c_code[1])})\n"
-            f"C_CHECKS = (\n{block(c_code[2])})\n")
+            f"C_CHECKS = (\n{block(c_code[2])})\n"
+            f"#: The Jacobian of the derivatives by states then inputs (Kane only): nonzero entries\n"
+            f"#: (row, column), and their C99 code.\n"
+            f"JACOBIAN_PATTERN = {tuple(c_code[3])!r}\n"
+            f"C_JACOBIAN = (\n{block(c_code[4])})\n")
 
 
 def derive_equations(name: str):
@@ -145,9 +179,9 @@ def derive_equations(name: str):
     if name == "kane":  # the K's of (30), the mass matrix' diagonal: the native FMU checks them
         checks = tuple((k, sm.ccode(sm.factor(sm.trigsimp(sm.cancel(plain(d.mass_matrix[i, i], s))))))
                        for k, i in (("K4p4", 3), ("K5p5", 4), ("K6p6", 5)))
-        c_code = (*c_code, checks)
+        c_code = (*c_code, checks, *jacobian_c(derivatives))
     else:
-        c_code = (*c_code, ())
+        c_code = (*c_code, (), (), ())
     return to_equations(derivatives), c_code, seconds
 
 
