@@ -15,7 +15,7 @@ from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 import pytest
-from fmpy import extract
+from fmpy import extract, read_model_description
 
 from helifmu.fmi.catalog import every_fmu
 from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated
@@ -191,6 +191,7 @@ def _instantiate_cases(fmu_file, unzip_dir, workdir):
         if c:
             fmu.lib.fmi2FreeInstance(c)
         results[label] = (ok, fmu.messages())
+        results[label + " instantiated"] = bool(c)
 
     # the FMU copied where a URI needs percent-encoding: non-ASCII, '#', '%', a space
     odd = Path(workdir) / "Jürgen #1 %41 x"
@@ -223,9 +224,13 @@ def test_instantiate_with_any_location_guid_or_type(built, unzipped, key, tmp_pa
     for label in ("percent-encoded", "file:/path", "file://localhost/path", "trailing slash", "plain path",
                   "NULL name"):
         assert r[label][0], (label, r[label][1])
-    for label, words in (("wrong GUID", "is not the GUID of this FMU"), ("NULL GUID", "fmuGUID = NULL"),
-                         ("model exchange", "Co-Simulation FMU only")):
+    for label, words in (("wrong GUID", "is not the GUID of this FMU"), ("NULL GUID", "fmuGUID = NULL")):
         assert not r[label][0] and words in r[label][1], (label, r[label])
+    if read_model_description(str(built[key])).modelExchange:   # Model Exchange too: no co-simulation step
+        assert r["model exchange instantiated"] and "fmi2DoStep: the instance is" not in r["model exchange"][1]
+        assert "fmi2DoStep: not allowed in state EventMode" in r["model exchange"][1]
+    else:
+        assert not r["model exchange instantiated"] and "Co-Simulation FMU only" in r["model exchange"][1]
     assert r["NULL callbacks"] == (False, "")
     for label, words in (("NULL", "fmuResourceLocation is NULL"), ("remote host", "names the host elsewhere"),
                          ("http", "is not a file: URI"), ("bad percent", "not a percent-encoded byte"),

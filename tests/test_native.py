@@ -41,7 +41,8 @@ def test_validates_and_keeps_the_interface(built, model):
     a, b = read_model_description(str(native)), read_model_description(str(built[model]))
     key = lambda md: [(v.name, v.valueReference, v.causality, v.variability, v.initial, v.unit, v.start,
                        v.description) for v in md.modelVariables]
-    assert key(a) == key(b)
+    assert key(a)[:len(key(b))] == key(b)              # the twin's interface, more appended
+    assert all(v.causality == "local" and v.name.startswith("der(") for v in a.modelVariables[len(key(b)):])
     assert [u.variable.name for u in a.outputs] == [u.variable.name for u in b.outputs]
     assert a.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["fmu.c"]
     with zipfile.ZipFile(native) as z:

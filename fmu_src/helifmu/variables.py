@@ -21,6 +21,7 @@ UNITS: dict[str, dict[str, int]] = {
     "m/s2": {"m": 1, "s": -2},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
     "kg": {"kg": 1},
     "kg.m2": {"kg": 1, "m": 2},
     "N": {"kg": 1, "m": 1, "s": -2},
@@ -63,6 +64,8 @@ class Variable:
         For calculated outputs: the variables they are computed from at initialization.
     bound : float, optional
         A further rule: |x| <= bound.
+    derivative : str, optional
+        For Model Exchange: the name of the state this variable is the time derivative of.
     """
 
     name: str
@@ -76,6 +79,7 @@ class Variable:
     depends_on: tuple[str, ...] = field(default_factory=tuple)
     rule: tuple[str, str] | None = None
     bound: float | None = None
+    derivative: str | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
@@ -196,6 +200,22 @@ HELICOPTER = Table((
     Variable("u7", "output", "continuous", "rad/s",
              "Rotor spin relative to F, eq. (13); equals omega_MR by the motion constraint (15)",
              None, "calculated", depends_on=("omega_MR",)),
+))
+
+def _der(state: str, unit: str, what: str) -> Variable:
+    return Variable(f"der({state})", "local", "continuous", unit, f"Time derivative of {state}: {what}", None,
+                    "calculated", derivative=state)
+
+
+#: The Helicopter with Model Exchange (the native FMU): the same variables, u1, u2, u3 marked as
+#: the derivatives of q1, q2, q3 (eq. (14)) and u7 as that of q7, and the other derivatives
+#: appended (value references 31 to 39).
+HELICOPTER_ME = Table((
+    *(replace(v, derivative={"u1": "q1", "u2": "q2", "u3": "q3", "u7": "q7"}[v.name])
+      if v.name in ("u1", "u2", "u3", "u7") else v for v in HELICOPTER),
+    _der("q4", "rad/s", "eq. (14)"), _der("q5", "rad/s", "eq. (14)"), _der("q6", "rad/s", "eq. (14)"),
+    _der("u1", "m/s2", "eq. (34)"), _der("u2", "m/s2", "eq. (34)"), _der("u3", "m/s2", "eq. (34)"),
+    _der("u4", "rad/s2", "eq. (34)"), _der("u5", "rad/s2", "eq. (34)"), _der("u6", "rad/s2", "eq. (34)"),
 ))
 
 #: Names of the twelve integrated states, in the order of the state vector x.

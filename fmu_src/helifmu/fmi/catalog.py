@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..variables import CONTROLLER, HELICOPTER, REFERENCES, Table
+from ..variables import CONTROLLER, HELICOPTER, HELICOPTER_ME, REFERENCES, Table
 
 REPO = Path(__file__).resolve().parents[3]
 #: Data files bundled by default (``build_fmu.py --references`` overrides them).
@@ -40,6 +40,9 @@ class Model:
         ``(option, file name in resources/)`` of the data files it bundles.
     options : dict
         Keyword arguments of *header* (the derivation of the Helicopter, say).
+    native_table : Table, optional
+        The native twin's variables if it has more (the Helicopter's Model Exchange
+        derivatives, appended); it is Model Exchange too when some have a ``derivative``.
     """
 
     name: str
@@ -50,6 +53,15 @@ class Model:
     native: tuple[str, ...] = ()
     data: tuple[tuple[str, str], ...] = ()
     options: dict = field(default_factory=dict)
+    native_table: Table | None = None
+
+    def table_of(self, kind: str) -> Table:
+        """The variables of the FMU of *kind*."""
+        return self.native_table if kind == "native" and self.native_table is not None else self.table
+
+    def model_exchange(self, kind: str) -> bool:
+        """Whether the FMU of *kind* is Model Exchange too (beside Co-Simulation)."""
+        return any(v.derivative for v in self.table_of(kind))
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -64,7 +76,8 @@ MODELS = {m.name: m for m in (
     Model("Helicopter", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and constant-speed "
           "main rotor, Kane's method, eqs. (14) and (34)",
-          "HelicopterHooks", "helicopter", ("helicopter.h", "dopri5.h"), options={"derivation": "kane"}),
+          "HelicopterHooks", "helicopter", ("helicopter.h", "dopri5.h"), options={"derivation": "kane"},
+          native_table=HELICOPTER_ME),
     Model("HelicopterNE", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
           "by Newton-Euler (the paper's comparison, section 3.4)",

@@ -31,14 +31,27 @@ def _number(x: float) -> str:
 
 
 def model_description(name: str, table: Table, description: str, guid: str, generator: str,
-                      source_files=("fmu.c",)) -> bytes:
-    """The XML of the FMU *name*; *generator* completes ``generationTool``."""
+                      source_files=("fmu.c",), derivative_dependencies: dict | None = None) -> bytes:
+    """The XML of the FMU *name*; *generator* completes ``generationTool``. With
+    *derivative_dependencies* (``{derivative name: [names of the states and inputs it
+    depends on]}``) the FMU is Model Exchange too: the variables with a ``derivative`` are
+    the state derivatives, in table order the continuous states."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
         "generationTool": f"helifmu {__version__} ({generator})", "variableNamingConvention": "flat",
         "numberOfEventIndicators": "0"})
+    common = {"modelIdentifier": name, "needsExecutionTool": "false", "canNotUseMemoryManagementFunctions": "true",
+              "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
+    if derivative_dependencies is not None:
+        me = SubElement(root, "ModelExchange", {**common, "completedIntegratorStepNotNeeded": "true",
+                                                "canBeInstantiatedOnlyOncePerProcess": "false",
+                                                "providesDirectionalDerivative": "true"})
+        if source_files:
+            files = SubElement(me, "SourceFiles")
+            for f in source_files:
+                SubElement(files, "File", name=f)
     cs = SubElement(root, "CoSimulation", {
         "modelIdentifier": name, "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
@@ -67,18 +80,31 @@ def model_description(name: str, table: Table, description: str, guid: str, gene
         real = {"unit": v.unit}
         if v.start is not None:
             real = {"start": _number(v.start), **real}
+        if v.derivative and derivative_dependencies is not None:
+            real["derivative"] = str(table.vr(v.derivative) + 1)
         SubElement(SubElement(variables, "ScalarVariable", attrs), "Real", real)
     structure = SubElement(root, "ModelStructure")
     outputs = SubElement(structure, "Outputs")
     for i, v in enumerate(table, 1):
         if v.causality == "output":
             SubElement(outputs, "Unknown", index=str(i), dependencies="")
-    initial = [(i, v) for i, v in enumerate(table, 1) if v.causality == "output" and v.initial != "exact"]
+    if derivative_dependencies is not None:
+        derivatives = SubElement(structure, "Derivatives")
+        for i, v in enumerate(table, 1):
+            if v.derivative:
+                SubElement(derivatives, "Unknown", index=str(i), dependencies=" ".join(
+                    str(table.vr(n) + 1) for n in sorted(derivative_dependencies[v.name], key=table.vr)))
+    initial = [(i, v) for i, v in enumerate(table, 1)
+               if (v.causality == "output" or v.derivative and derivative_dependencies is not None)
+               and v.initial != "exact"]
     if initial:
         unknowns = SubElement(structure, "InitialUnknowns")
         for i, v in initial:
-            SubElement(unknowns, "Unknown", index=str(i),
-                       dependencies=" ".join(str(table.vr(n) + 1) for n in v.depends_on))
+            if v.causality == "local":   # a derivative at initialization: of everything known
+                SubElement(unknowns, "Unknown", index=str(i))
+            else:
+                SubElement(unknowns, "Unknown", index=str(i),
+                           dependencies=" ".join(str(table.vr(n) + 1) for n in v.depends_on))
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 

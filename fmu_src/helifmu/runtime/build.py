@@ -44,6 +44,21 @@ def source_tag() -> str:
     return h.hexdigest()[:12]
 
 
+def derivative_dependencies(table) -> dict[str, list[str]]:
+    """For each state derivative of *table*: the states and inputs it depends on, the
+    nonzero pattern of the derivation's Jacobian (helifmu.derivation.generate.jacobian_c)."""
+    import importlib
+
+    from ..equations import load
+    from ..variables import INPUTS, STATES
+
+    load("kane")
+    pattern = importlib.import_module(f"{PACKAGE.name}.generated.kane").JACOBIAN_PATTERN
+    knowns = (*STATES, *INPUTS)
+    return {v.name: [knowns[c] for r, c in pattern if v.derivative in STATES and r == STATES.index(v.derivative)]
+            for v in table if v.derivative}
+
+
 def _header(model, kind: str, guid: str, data: dict) -> str:
     from ..fmi.description import DEFAULT_EXPERIMENT
     from ..fmi.hooks import read_references
@@ -52,6 +67,8 @@ def _header(model, kind: str, guid: str, data: dict) -> str:
     tolerance = DEFAULT_EXPERIMENT[3]
     python = (model.hooks, source_tag(), model.hooks_class().n_internal) if kind == "python" else None
     make = getattr(model_h, model.header)
+    if model.header == "helicopter":
+        return make(kind, model.name, guid, tolerance, python=python, table=model.table_of(kind), **model.options)
     if model.header == "references":
         csv = Path(data["references"])
         times, rows = read_references(csv) if kind == "native" else ((), ())
@@ -112,13 +129,15 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
         resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
     generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
     description = model.description + (" (native C99)" if kind == "native" else "")
+    table = model.table_of(kind)
+    me = derivative_dependencies(table) if model.model_exchange(kind) else None
     # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
-    parts = [model_description(model.name, model.table, description, _PLACEHOLDER_GUID, generator),
+    parts = [model_description(model.name, table, description, _PLACEHOLDER_GUID, generator, derivative_dependencies=me),
              _header(model, kind, _PLACEHOLDER_GUID, data).encode(),
              *((HERE / f).read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
     guid = content_guid(*parts)
     (src / "model.h").write_text(_header(model, kind, guid, data))
-    xml = model_description(model.name, model.table, description, guid, generator)
+    xml = model_description(model.name, table, description, guid, generator, derivative_dependencies=me)
     binaries = compile_binaries(model.name, kind, src, stage, fmi_headers, compilers)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
@@ -130,6 +149,6 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
             z.write(f, f"sources/{f.name}")
         for arc, path in resources.items():
             z.write(path, arc)
-        z.writestr("documentation/index.html", index_html(model.name, description, model.table, kind=kind))
+        z.writestr("documentation/index.html", index_html(model.name, description, table, kind=kind))
     tmp.replace(out)
     return out

@@ -64,11 +64,14 @@ static const char *repr(double x, char *buf, size_t n)
     return buf;
 }
 
-/* The phases of FMI 2.0 co-simulation (section 4.2.4), one bit each. */
+/* The phases of FMI 2.0 (sections 3.2.3 and 4.2.4), one bit each: co-simulation steps, or
+   Model Exchange's event and continuous-time modes. */
 enum {
     INSTANTIATED = 1, INITIALIZATION = 2, STEP_COMPLETE = 4, STEP_FAILED = 8, TERMINATED = 16,
-    ANY_PHASE = 31
+    EVENT_MODE = 32, CONTINUOUS_TIME_MODE = 64, ANY_PHASE = 127
 };
+/* initialized, and not terminated */
+#define RUNNING (STEP_COMPLETE | STEP_FAILED | EVENT_MODE | CONTINUOUS_TIME_MODE)
 
 #include "model.h"
 
@@ -80,13 +83,15 @@ static const char *phase_name(int phase)
     case STEP_COMPLETE: return "StepComplete";
     case STEP_FAILED: return "StepFailed";
     case TERMINATED: return "Terminated";
+    case EVENT_MODE: return "EventMode";
+    case CONTINUOUS_TIME_MODE: return "ContinuousTimeMode";
     default: return "(no phase)";
     }
 }
 
-/* Allowed phases per function (FMI 2.0, table of section 4.2.4). */
-#define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED)
-#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE)
+/* Allowed phases per function (FMI 2.0, tables of sections 3.2.3 and 4.2.4). */
+#define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | EVENT_MODE | CONTINUOUS_TIME_MODE)
 #define MASK_STATUS (STEP_COMPLETE | STEP_FAILED | TERMINATED)
 
 typedef struct {
@@ -104,6 +109,7 @@ typedef struct {
 typedef struct {
     uint64_t magic;
     State s;
+    int model_exchange; /* instantiated as fmi2ModelExchange */
     void *model; /* the hooks' per-instance data */
     fmi2CallbackFunctions cb;
     char name[256];
@@ -270,9 +276,14 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         emit(cb, name ? name : "", fmi2Error, text_);                                      \
         return NULL;                                                                       \
     } while (0)
+#ifdef MODEL_EXCHANGE
+    if (type != fmi2CoSimulation && type != fmi2ModelExchange)
+        REFUSE("fmi2Instantiate: fmuType = %d: not fmi2ModelExchange (0) or fmi2CoSimulation (1)", (int)type);
+#else
     if (type != fmi2CoSimulation)
         REFUSE("fmi2Instantiate: fmuType = %d: " MODEL_IDENTIFIER " is a Co-Simulation FMU only (fmi2CoSimulation = 1)",
                (int)type);
+#endif
     if (!guid || strcmp(guid, MODEL_GUID) != 0)
         REFUSE("fmi2Instantiate: fmuGUID = %s is not the GUID of this FMU, %s (a modelDescription.xml of "
                "another build?)", guid ? guid : "NULL", MODEL_GUID);
@@ -286,6 +297,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     }
 #undef REFUSE
     c->magic = INSTANCE_MAGIC;
+    c->model_exchange = type == fmi2ModelExchange;
     c->model = model;
     c->cb = *cb;
     strncpy(c->name, name ? name : "", sizeof c->name - 1);
@@ -358,14 +370,14 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
     if (ok != 1)
         return FAIL("fmi2ExitInitializationMode: %s", message);
     s.time = s.start_time;
-    s.phase = STEP_COMPLETE;
+    s.phase = c->model_exchange ? EVENT_MODE : STEP_COMPLETE;
     c->s = s;
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp)
 {
-    BEGIN("fmi2Terminate", STEP_COMPLETE | STEP_FAILED);
+    BEGIN("fmi2Terminate", STEP_COMPLETE | STEP_FAILED | EVENT_MODE | CONTINUOUS_TIME_MODE);
     c->s.phase = TERMINATED;
     return fmi2OK;
 }
@@ -378,6 +390,10 @@ fmi2Status fmi2Reset(fmi2Component comp)
 }
 
 /* ---- values --------------------------------------------------------------------------- */
+#ifdef MODEL_EXCHANGE
+static fmi2Status update_derivatives(Instance *c, const char *function);
+#endif
+
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Real value[])
 {
     BEGIN("fmi2GetReal", MASK_GET);
@@ -389,6 +405,15 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         if (vr[i] >= N_VARS)
             return FAIL("fmi2GetReal: value reference %u is not a variable of " MODEL_IDENTIFIER " (0..%d)",
                          (unsigned)vr[i], N_VARS - 1);
+#ifdef MODEL_EXCHANGE
+    for (size_t i = 0; i < n; i++)
+        if (DERIVED[vr[i]]) { /* a state derivative: at the present state and inputs */
+            fmi2Status status = update_derivatives(c, "fmi2GetReal");
+            if (status != fmi2OK)
+                return status;
+            break;
+        }
+#endif
     for (size_t i = 0; i < n; i++)
         value[i] = c->s.v[vr[i]];
     return fmi2OK;
@@ -413,12 +438,15 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
                          repr(value[i], buf, sizeof buf), DESCRIPTIONS[r]);
         if (CALCULATED[r])
             return FAIL("fmi2SetReal: %s is calculated by the FMU and cannot be set", NAMES[r]);
-        if (c->s.phase == STEP_COMPLETE && CAUSALITY[r] != CAUSALITY_INPUT && !TUNABLE[r])
+        if ((c->s.phase & RUNNING) && CAUSALITY[r] != CAUSALITY_INPUT && !TUNABLE[r])
             return FAIL("fmi2SetReal: %s is a %s and can only be set before fmi2ExitInitializationMode",
                          NAMES[r], CAUSALITY[r] == CAUSALITY_PARAMETER ? "fixed parameter" : "start value");
+        if (c->s.phase == CONTINUOUS_TIME_MODE && TUNABLE[r])
+            return FAIL("fmi2SetReal: %s is a tunable parameter: it can be set in event mode, not in "
+                         "continuous-time mode", NAMES[r]);
         tuned |= TUNABLE[r];
     }
-    if (c->s.phase == STEP_COMPLETE && tuned) { /* new gains: checked, refused as a whole */
+    if ((c->s.phase & RUNNING) && tuned) { /* new gains: checked, refused as a whole */
         char message[512];
         State s = c->s;
         for (size_t i = 0; i < n; i++)
@@ -432,7 +460,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     }
     for (size_t i = 0; i < n; i++)
         c->s.v[vr[i]] = value[i];
-    if (c->s.phase != STEP_COMPLETE)
+    if (!(c->s.phase & RUNNING))
         model_update_calculated(c->model, c->s.v);
     return fmi2OK;
 }
@@ -594,15 +622,16 @@ static int check_state(const State *s, char *msg, size_t n)
         return 0;
     }
     if (s->phase != INSTANTIATED && s->phase != INITIALIZATION && s->phase != STEP_COMPLETE &&
-        s->phase != STEP_FAILED && s->phase != TERMINATED) {
-        snprintf(msg, n, "phase %d in the state is not a state of FMI 2.0 co-simulation", (int)s->phase);
+        s->phase != STEP_FAILED && s->phase != TERMINATED && s->phase != EVENT_MODE &&
+        s->phase != CONTINUOUS_TIME_MODE) {
+        snprintf(msg, n, "phase %d in the state is not a state of FMI 2.0", (int)s->phase);
         return 0;
     }
     if (s->last_step != fmi2OK && s->last_step != fmi2Discard) {
         snprintf(msg, n, "last doStep status %d in the state is not fmi2OK or fmi2Discard", (int)s->last_step);
         return 0;
     }
-    if (s->phase & (STEP_COMPLETE | STEP_FAILED | TERMINATED)) {
+    if (s->phase & (RUNNING | TERMINATED)) {
         if (!model_check_parameters(s->v, why, sizeof why) || !model_check_state(s->v, why, sizeof why)) {
             snprintf(msg, n, "%s", why);
             return 0;
@@ -736,14 +765,211 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], s
     return fmi2OK;
 }
 
-/* ---- not provided --------------------------------------------------------------------- */
+/* ---- Model Exchange -------------------------------------------------------------------- */
+#ifdef MODEL_EXCHANGE
+/* The derivatives at the present state and inputs into v (the DERIVED variables and those
+   that are states too); fmi2Discard at the body-123 singularity, as a co-simulation step. */
+static fmi2Status update_derivatives(Instance *c, const char *function)
+{
+    char message[512];
+    double dx[N_STATES];
+    if (!model_check_state(c->s.v, message, sizeof message)) {
+        logf_(c, fmi2Discard, "%s at t = %.17g s: %s", function, c->s.time, message);
+        return fmi2Discard;
+    }
+    model_derivatives(c->model, c->s.v, c->s.w, dx);
+    for (int i = 0; i < N_STATES; i++)
+        if (DERIVED[DERIVATIVE_VR[i]])
+            c->s.v[DERIVATIVE_VR[i]] = dx[i];
+    return fmi2OK;
+}
+
+#define ME_ONLY(function)                                                              \
+    if (!c->model_exchange)                                                            \
+    return FAIL("%s: the instance is Co-Simulation (fmuType fmi2ModelExchange for this)", function)
+
+fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
+{
+    char a[32];
+    BEGIN("fmi2SetTime", EVENT_MODE | CONTINUOUS_TIME_MODE);
+    if (!isfinite(time))
+        return FAIL("fmi2SetTime: time = %s: must be a finite number", repr(time, a, sizeof a));
+    c->s.time = time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx)
+{
+    char a[32];
+    BEGIN("fmi2SetContinuousStates", CONTINUOUS_TIME_MODE);
+    if (nx != N_STATES)
+        return FAIL("fmi2SetContinuousStates: nx = %u: the FMU has %d continuous states", (unsigned)nx, N_STATES);
+    NOT_NULL("fmi2SetContinuousStates", x);
+    for (int i = 0; i < N_STATES; i++)
+        if (!isfinite(x[i]))
+            return FAIL("fmi2SetContinuousStates: %s = %s: must be a finite number", NAMES[STATE_VR[i]],
+                        repr(x[i], a, sizeof a));
+    for (int i = 0; i < N_STATES; i++)
+        c->s.v[STATE_VR[i]] = x[i];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
+{
+    BEGIN("fmi2GetContinuousStates", INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    if (nx != N_STATES)
+        return FAIL("fmi2GetContinuousStates: nx = %u: the FMU has %d continuous states", (unsigned)nx, N_STATES);
+    NOT_NULL("fmi2GetContinuousStates", x);
+    for (int i = 0; i < N_STATES; i++)
+        x[i] = c->s.v[STATE_VR[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t nx)
+{
+    fmi2Status status;
+    BEGIN("fmi2GetDerivatives", EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    if (nx != N_STATES)
+        return FAIL("fmi2GetDerivatives: nx = %u: the FMU has %d continuous states", (unsigned)nx, N_STATES);
+    NOT_NULL("fmi2GetDerivatives", dx);
+    status = update_derivatives(c, "fmi2GetDerivatives");
+    if (status != fmi2OK)
+        return status;
+    for (int i = 0; i < N_STATES; i++)
+        dx[i] = c->s.v[DERIVATIVE_VR[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx)
+{
+    BEGIN("fmi2GetNominalsOfContinuousStates", INSTANTIATED | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    if (nx != N_STATES)
+        return FAIL("fmi2GetNominalsOfContinuousStates: nx = %u: the FMU has %d continuous states", (unsigned)nx,
+                    N_STATES);
+    NOT_NULL("fmi2GetNominalsOfContinuousStates", x_nominal);
+    for (int i = 0; i < N_STATES; i++)
+        x_nominal[i] = 1.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real indicators[], size_t ni)
+{
+    BEGIN("fmi2GetEventIndicators", INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    (void)indicators;
+    return ni ? FAIL("fmi2GetEventIndicators: ni = %u: the FMU has no event indicators", (unsigned)ni) : fmi2OK;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component comp)
+{
+    BEGIN("fmi2EnterEventMode", EVENT_MODE | CONTINUOUS_TIME_MODE);
+    ME_ONLY("fmi2EnterEventMode");
+    c->s.phase = EVENT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
+{
+    BEGIN("fmi2NewDiscreteStates", EVENT_MODE);
+    NOT_NULL("fmi2NewDiscreteStates", info);
+    info->newDiscreteStatesNeeded = fmi2False;   /* no discrete states, no events */
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
+{
+    BEGIN("fmi2EnterContinuousTimeMode", EVENT_MODE);
+    ME_ONLY("fmi2EnterContinuousTimeMode");
+    c->s.phase = CONTINUOUS_TIME_MODE;
+    return fmi2OK;
+}
+
+/* A state at the body-123 singularity asks the host to end the simulation (the derivatives
+   would divide by cos q5 = 0), with the reason in the log. */
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_prior, fmi2Boolean *enter_event_mode,
+                                       fmi2Boolean *terminate_simulation)
+{
+    char message[512];
+    BEGIN("fmi2CompletedIntegratorStep", CONTINUOUS_TIME_MODE);
+    (void)no_prior;
+    NOT_NULL("fmi2CompletedIntegratorStep", enter_event_mode);
+    NOT_NULL("fmi2CompletedIntegratorStep", terminate_simulation);
+    *enter_event_mode = fmi2False;
+    *terminate_simulation = fmi2False;
+    if (!model_check_state(c->s.v, message, sizeof message)) {
+        logf_(c, fmi2Discard, "fmi2CompletedIntegratorStep at t = %.17g s: %s: the simulation must end",
+              c->s.time, message);
+        *terminate_simulation = fmi2True;
+    }
+    return fmi2OK;
+}
+
+static int index_in(const unsigned *table, int n, fmi2ValueReference vr)
+{
+    for (int k = 0; k < n; k++)
+        if (table[k] == vr)
+            return k;
+    return -1;
+}
+
+/* Directional derivatives of state derivatives (and of outputs that are states) by states
+   and inputs, from the symbolic Jacobian of the derivation: a state that no derivative
+   depends on (q7) has a zero column, a derivative that is a constant (u7) a zero row. */
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[])
+{
+    char message[512];
+    double J[N_JACOBIAN > 0 ? N_JACOBIAN : 1], seed[N_VARS];
+    BEGIN("fmi2GetDirectionalDerivative", INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    ME_ONLY("fmi2GetDirectionalDerivative");   /* <CoSimulation> does not provide it */
+    if (nu && (!u || !du))
+        return FAIL("fmi2GetDirectionalDerivative: the unknowns and their derivatives must not be NULL");
+    if (nz && (!z || !dz))
+        return FAIL("fmi2GetDirectionalDerivative: the knowns and their seeds must not be NULL");
+    for (int k = 0; k < N_VARS; k++)
+        seed[k] = 0.0;
+    for (size_t j = 0; j < nz; j++) {  /* the knowns: continuous states or inputs */
+        if (z[j] >= N_VARS || (index_in(KNOWN_VR, N_KNOWN, z[j]) < 0 && index_in(STATE_VR, N_STATES, z[j]) < 0))
+            return FAIL("fmi2GetDirectionalDerivative: value reference %u is not a continuous state or an input",
+                        (unsigned)z[j]);
+        seed[z[j]] += dz[j];
+    }
+    for (size_t i = 0; i < nu; i++)
+        if (u[i] >= N_VARS || (index_in(DERIVATIVE_VR, N_STATES, u[i]) < 0 && index_in(STATE_VR, N_STATES, u[i]) < 0))
+            return FAIL("fmi2GetDirectionalDerivative: value reference %u is not a state derivative or an output "
+                        "that is a state", (unsigned)u[i]);
+    if (!model_check_state(c->s.v, message, sizeof message)) {
+        logf_(c, fmi2Discard, "fmi2GetDirectionalDerivative at t = %.17g s: %s", c->s.time, message);
+        return fmi2Discard;
+    }
+    model_jacobian(c->s.v, J);
+    for (size_t i = 0; i < nu; i++) {
+        int s = index_in(DERIVATIVE_VR, N_STATES, u[i]);
+        du[i] = 0.0;
+        if (s < 0) {                       /* an output that is a state: itself */
+            du[i] = seed[u[i]];
+            continue;
+        }
+        for (int e = 0; e < N_JACOBIAN && STATE_ROW[s] >= 0; e++)
+            if (J_ROW[e] == STATE_ROW[s])
+                du[i] += J[e] * seed[KNOWN_VR[J_COL[e]]];
+    }
+    return fmi2OK;
+}
+#else
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real du[], fmi2Real dz[])
 {
     (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
     NOT_PROVIDED("fmi2GetDirectionalDerivative");
 }
+#endif
 
+/* ---- not provided --------------------------------------------------------------------- */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real value[])
 {

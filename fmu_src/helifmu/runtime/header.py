@@ -11,7 +11,7 @@ import re
 
 from ..variables import Table
 
-CAUSALITY = {"parameter": 0, "input": 1, "output": 2}
+CAUSALITY = {"parameter": 0, "input": 1, "output": 2, "local": 3}
 
 
 def c_string(text: str) -> str:

@@ -70,3 +70,22 @@ static int model_do_step(void *m, double *v, double *w, double t, double h, doub
     v[VR_Q7] += v[VR_OMEGA_MR] * h; /* q7' = omega_MR */
     return 1;
 }
+
+#ifdef MODEL_EXCHANGE
+/* Model Exchange: the derivatives of the continuous states (STATE_VR) at v, (14) and (34)
+   with the constants computed from v's parameters (right in initialization mode too) */
+static void model_derivatives(void *m, const double *v, const double *w, double *dx)
+{
+    double k[N_CONSTANTS], x[N_X], f[N_U], d[N_X];
+    (void)m;
+    (void)w;
+    model_constants(v, k);
+    for (int i = 0; i < N_X; i++)
+        x[i] = v[X_VR[i]];
+    for (int i = 0; i < N_U; i++)
+        f[i] = v[U_VR[i]];
+    model_rhs(x, f, k, d);
+    for (int s = 0; s < N_STATES; s++)
+        dx[s] = STATE_ROW[s] >= 0 ? d[STATE_ROW[s]] : v[VR_OMEGA_MR]; /* q7' = u7 = omega_MR */
+}
+#endif

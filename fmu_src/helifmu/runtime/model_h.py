@@ -34,12 +34,14 @@ def _end(kind: str, hooks: str, python: tuple | None) -> list[str]:
             f"#define PY_TAG {c_string(tag)}", '#include "python.h"', "", "#endif", ""]
 
 
-def helicopter(kind: str, identifier: str, guid: str, tolerance: float, derivation: str = "kane", python=None) -> str:
+def helicopter(kind: str, identifier: str, guid: str, tolerance: float, derivation: str = "kane", python=None,
+               table=HELICOPTER) -> str:
     """model.h of the Helicopter (*derivation* ``kane`` or ``newton_euler``); *python* is
-    ``(class, tag, n_internal)`` for a Python FMU."""
+    ``(class, tag, n_internal)`` for a Python FMU; a *table* with state derivatives makes
+    it Model Exchange too (the states, derivatives and the Jacobian of the derivation)."""
     load(derivation)
     gen = importlib.import_module(f"{__package__.rsplit('.', 1)[0]}.generated.{derivation}")
-    table, vr = HELICOPTER, HELICOPTER.vr
+    vr = table.vr
     consts = [t for t, _ in gen.C_CONSTANTS]
     lines = tables(table, identifier, guid, tolerance, f"the {derivation} derivation (helifmu.generated.{derivation})")
     lines += [f"#define N_X {len(STATES)}", f"#define N_U {len(INPUTS)}",
@@ -57,6 +59,8 @@ def helicopter(kind: str, identifier: str, guid: str, tolerance: float, derivati
                          [f"v[{vr('q5')}]"], [repr(SINGULARITY_COS)])
     if kind == "python":
         return "\n".join([*lines, *_end(kind, "", python)])
+    if any(v.derivative for v in table):
+        lines += model_exchange(table, gen)
     lines += ["static void model_constants(const double *v, double *k)", "{", *read_names(table, PARAMETERS)]
     for i, (t, expr) in enumerate(gen.C_CONSTANTS):
         lines += [f"    const double {t} = {expr};", f"    k[{i}] = {t};"]
@@ -70,6 +74,33 @@ def helicopter(kind: str, identifier: str, guid: str, tolerance: float, derivati
     lines += [f"    dx[{i}] = d_{n};" for i, n in enumerate(STATES)]
     lines += [f"    (void){n};" for n in (*STATES, *INPUTS)]
     return "\n".join([*lines, "}", "", *_end(kind, "helicopter.h", python)])
+
+
+def model_exchange(table, gen) -> list[str]:
+    """The Model Exchange part of a native Helicopter's model.h: the continuous states in
+    the order of their derivatives in the table, the state of the integrator (STATES) each
+    is, the knowns of the Jacobian (STATES, then INPUTS) and model_jacobian, the derivation's
+    Jacobian at the values v, one entry per element of its pattern."""
+    vr = table.vr
+    derivatives = [v for v in table if v.derivative]
+    knowns = (*STATES, *INPUTS)
+    pattern = gen.JACOBIAN_PATTERN
+    lines = ["/* Model Exchange: the continuous states, their derivatives and the Jacobian */",
+             "#define MODEL_EXCHANGE 1", f"#define N_STATES {len(derivatives)}",
+             c_array("unsigned", "STATE_VR", (vr(v.derivative) for v in derivatives)),
+             c_array("unsigned", "DERIVATIVE_VR", (vr(v.name) for v in derivatives)),
+             c_array("int", "STATE_ROW", (STATES.index(v.derivative) if v.derivative in STATES else -1
+                                          for v in derivatives)),
+             c_array("int", "DERIVED", (int(v.causality == "local") for v in table)),
+             f"#define N_KNOWN {len(knowns)}", c_array("unsigned", "KNOWN_VR", (vr(n) for n in knowns)),
+             f"#define N_JACOBIAN {len(pattern)}",
+             c_array("int", "J_ROW", (r for r, _ in pattern)), c_array("int", "J_COL", (c for _, c in pattern)), "",
+             "/* the Jacobian of (14) and (34) by STATES, then INPUTS: J[k] at (J_ROW[k], J_COL[k]) */",
+             "static void model_jacobian(const double *v, double *J)", "{",
+             *read_names(table, (*STATES, *INPUTS, *PARAMETERS))]
+    lines += [f"    const double {t} = {e};" for t, e in gen.C_JACOBIAN]
+    lines += [f"    J[{k}] = J{r}_{c};" for k, (r, c) in enumerate(pattern)]
+    return lines + ["}", ""]
 
 
 def controller(kind: str, identifier: str, guid: str, tolerance: float, python=None) -> str:
