@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
 from helifmu.coefficients import make_rhs  # noqa: E402
 from helifmu.variables import DEFAULTS, INPUTS, STATES  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 H = 0.01
 M = DEFAULTS["m_F"] + DEFAULTS["m_MR"]
 FORCES = dict(f_MR3=M * DEFAULTS["g"], t_MR1=0.02, t_MR2=-0.01, t_MR3=0.0, f_TR2=0.3, t_TR2=0.0)
@@ -100,6 +101,26 @@ def c_host_ns(fmu: Path, steps: int = 200_000, python: bool = False) -> float:
     return float(out.split("ns_per_step")[1].split()[0])
 
 
+def model_exchange_ns(fmu: Path, n: int = 1_000_000) -> dict:
+    """ns per derivative evaluation and per directional-derivative column, in a C host."""
+    import subprocess
+    import tempfile
+
+    from helifmu.fmi.build import FMI_HEADERS
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    with tempfile.TemporaryDirectory() as tmp:
+        host = Path(tmp) / "me_bench"
+        subprocess.run(["cc", "-O2", "-std=c99", f"-I{FMI_HEADERS}", str(ROOT / "tests" / "c_host" / "me_bench.c"),
+                        "-o", str(host), "-ldl"], check=True)
+        unzip = extract(str(fmu), unzipdir=str(Path(tmp) / "fmu"))
+        out = subprocess.run([str(host), unzip, md.modelExchange.modelIdentifier, md.guid, str(n), str(vr["u5"]),
+                              *(str(vr[d.variable.name]) for d in md.derivatives)],
+                             capture_output=True, text=True, check=True).stdout
+    return {k: float(v) for k, v in (line.split() for line in out.splitlines()) if k.endswith("_ns")}
+
+
 def main(argv=None) -> int:
     repo = Path(__file__).resolve().parents[1]
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -139,6 +160,11 @@ def main(argv=None) -> int:
                   f"{floor * 1e6:.2f} µs, so through fmpy no FMU can be more than {py / floor:.0f}x faster "
                   f"than the Python FMU's {py * 1e6:.1f} µs (manoeuvre)")
         print("\ngoals: native under 2 µs per step in the C host; at least 30x the Python FMU through fmpy")
+        me = model_exchange_ns(native)
+        print("\nModel Exchange of the native Helicopter in C (tests/c_host/me_bench.c), at a tumbling state:\n")
+        print("| call | time |\n|---|---:|")
+        print(f"| fmi2SetContinuousStates + fmi2GetDerivatives (13 states) | {me['derivatives_ns']:.0f} ns |")
+        print(f"| fmi2GetDirectionalDerivative, one column (the 13 derivatives by u5) | {me['directional_ns']:.0f} ns |")
 
     return 0
 
