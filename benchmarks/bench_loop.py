@@ -62,6 +62,11 @@ def main(argv=None) -> int:
             wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
             print(f"| {kind} | helifmu-loop, {ordering} | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
                   f"| {60.0 / wall:.0f}x |")
+    if native.exists():   # the Helicopter through Model Exchange: CVode over each step
+        master = Master(native, model_exchange=("Helicopter",))
+        wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
+        print(f"| native C99, Helicopter as Model Exchange | helifmu-loop, gauss-seidel | {wall:.3f} s "
+              f"| {wall / 6000 * 1e6:.0f} µs | {60.0 / wall:.0f}x |")
     wall = ecos_wall(native, args.repeat) if native.exists() else None
     if wall:
         print(f"| native C99 | ecos simulate, jacobi | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "

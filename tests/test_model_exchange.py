@@ -165,3 +165,21 @@ def test_the_state_machine_and_the_singularity_in_model_exchange(fmu, tmp_path):
     assert terminate and not enter                 # the host is asked to end the simulation
     me.m.terminate()
     me.m.freeInstance()
+
+
+def test_the_model_exchange_helicopter_flies_the_closed_loop(built):
+    """The native loop with the Helicopter driven through Model Exchange (CVode over each
+    communication step, the project's master): the default scenario tracked as the
+    Co-Simulation loop tracks it (before each step within 2 cm), the two within 1 mm."""
+    from helifmu.master import Master
+    from test_loop import _errors_before_steps
+
+    ssp = built["native/HelicopterLoop"]
+    me = Master(ssp, model_exchange=("Helicopter",)).run()
+    cs = Master(ssp).run()
+    for _, pos, yaw in _errors_before_steps(me):
+        assert pos < 0.02 and yaw < math.radians(1.0)
+    for name in ("q1", "q2", "q3", "q6"):
+        np.testing.assert_allclose(me[f"Helicopter.{name}"], cs[f"Helicopter.{name}"], rtol=0, atol=1e-3, err_msg=name)
+    with pytest.raises(ValueError, match="not a Model Exchange FMU"):
+        Master(ssp, model_exchange=("Controller",)).run(0.1)

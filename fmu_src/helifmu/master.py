@@ -66,8 +66,56 @@ class Result:
         return Path(path)
 
 
+class _ModelExchangeSlave:
+    """An FMU's Model Exchange interface as the co-simulation slave the master drives: over
+    each communication step fmpy's CVode integrates its continuous states with the inputs
+    held (started anew at each communication point, where the inputs may jump), then
+    fmi2CompletedIntegratorStep; a request to terminate is a discarded step."""
+
+    def __init__(self, md, unzip, name, tolerance):
+        from fmpy.fmi2 import FMU2Model
+
+        self.md, self.tolerance = md, tolerance
+        self.model = FMU2Model(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
+                               instanceName=name)
+        self.solver = None
+
+    def __getattr__(self, name):   # getReal, setReal, setupExperiment, terminate, freeInstance ...
+        return getattr(self.model, name)
+
+    def setupExperiment(self, tolerance=None, startTime=0.0):
+        if tolerance is not None:
+            self.tolerance = tolerance
+        self.model.setupExperiment(tolerance=tolerance, startTime=startTime)
+        self.start = startTime
+
+    def exitInitializationMode(self):
+        from fmpy.sundials import CVodeSolver
+
+        self.model.exitInitializationMode()
+        while self.model.newDiscreteStates()[0]:
+            pass
+        self.model.enterContinuousTimeMode()
+        nx = self.md.numberOfContinuousStates
+        self.solver = CVodeSolver(nx=nx, nz=self.md.numberOfEventIndicators, get_x=self.model.getContinuousStates,
+                                  set_x=self.model.setContinuousStates, get_dx=self.model.getDerivatives,
+                                  get_z=self.model.getEventIndicators,
+                                  get_nominals=self.model.getNominalsOfContinuousStates, set_time=self.model.setTime,
+                                  input=type("NoInput", (), {"apply": staticmethod(lambda t: None)})(),
+                                  startTime=self.start, relativeTolerance=self.tolerance)
+
+    def doStep(self, t, h):
+        self.solver.reset(t)
+        _, _, reached = self.solver.step(t, t + h)
+        self.model.setTime(reached)
+        _, terminate = self.model.completedIntegratorStep()
+        if terminate or abs(reached - (t + h)) > 1e-9 * max(1.0, abs(t)):
+            raise FMICallException(function="fmi2CompletedIntegratorStep", status=fmi2Discard)
+
+
 class _Component:
-    def __init__(self, name: str, fmu: Path, workdir: Path):
+    def __init__(self, name: str, fmu: Path, workdir: Path, model_exchange: bool = False,
+                 tolerance: float | None = None):
         from fmpy import calloc, free
 
         self.name = name
@@ -76,9 +124,15 @@ class _Component:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.output_vrs = [self.vr[n] for n in self.outputs]
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier,
-                               instanceName=name)
+        if model_exchange:
+            if self.md.modelExchange is None:
+                raise UserError(f"--model-exchange {name}: {fmu.name} is not a Model Exchange FMU")
+            self.slave = _ModelExchangeSlave(self.md, self.dir, name,
+                                             tolerance or float(self.md.defaultExperiment.tolerance or 1e-6))
+        else:
+            self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                                   modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                   instanceName=name)
         self.log: list[tuple[int, str]] = []   # the FMU's messages: (status, text)
 
         def logger(env, instance, status, category, message):
@@ -94,7 +148,8 @@ class _Component:
         self.input_vrs: list[int] = []
 
     def instantiate(self):
-        self.slave.instantiate(callbacks=self.callbacks)
+        (self.slave.model if isinstance(self.slave, _ModelExchangeSlave) else self.slave).instantiate(
+            callbacks=self.callbacks)
         self.phase = "instantiated"
 
     def refusal(self, e: FMICallException) -> str:
@@ -125,12 +180,15 @@ class Master:
         Passed to every fmi2SetupExperiment.
     initial_exchange : bool
         Jacobi only: exchange the outputs after initialization before the first step.
+    model_exchange : sequence of str
+        Components to drive through their Model Exchange interface (CVode over each step).
     """
 
     def __init__(self, ssp, step_size: float = 0.01, ordering: str = "gauss-seidel",
                  parameter_set: str | None = None, values: dict | None = None,
-                 tolerance: float | None = None, initial_exchange: bool = True):
+                 tolerance: float | None = None, initial_exchange: bool = True, model_exchange=()):
         self.initial_exchange = initial_exchange
+        self.model_exchange = tuple(model_exchange)
         if ordering not in ORDERINGS:
             raise UserError(f"ordering {ordering!r}: choose one of {', '.join(ORDERINGS)}")
         if not (step_size > 0.0 and np.isfinite(step_size)):
@@ -195,7 +253,11 @@ class Master:
             work = Path(tmp)
             with zipfile.ZipFile(self.ssp) as z:
                 z.extractall(work / "ssp")
-            comps = [_Component(n, work / "ssp" / src, work / "fmus")
+            unknown = [n for n in self.model_exchange if n not in self.system.components]
+            if unknown:
+                raise UserError(f"--model-exchange {', '.join(unknown)}: no such component "
+                                f"(components: {', '.join(self.system.components)})")
+            comps = [_Component(n, work / "ssp" / src, work / "fmus", n in self.model_exchange, self.tolerance)
                      for n, src in self.system.components.items()]
             try:
                 return self._simulate(comps, start, h, n_steps, progress, sink, every, real_time)
@@ -623,6 +685,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="a parameter or start value by its SSP name, e.g. --set Controller.Kp_xy 3 "
                          "(repeatable; applied after the parameter set)")
     ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU (default: each FMU's)")
+    ap.add_argument("--model-exchange", action="append", default=[], metavar="COMPONENT",
+                    help="drive this component through its Model Exchange interface: CVode integrates it over each "
+                         "communication step (repeatable; e.g. --model-exchange Helicopter with the native loop)")
     ap.add_argument("--no-initial-exchange", action="store_true",
                     help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
     ap.add_argument("-o", "--output", type=Path,
@@ -651,7 +716,7 @@ def _main(argv) -> int:
     if out.suffix.lower() not in SINKS:
         raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
-                    args.tolerance, initial_exchange=not args.no_initial_exchange)
+                    args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange)
     result = master.run(args.stop_time, progress=not args.no_progress, sink=SINKS[out.suffix.lower()](out),
                         output_interval=args.output_interval, real_time=args.real_time)
     if result.stopped:
