@@ -40,6 +40,8 @@ class Model:
         ``(option, file name in resources/)`` of the data files it bundles.
     options : dict
         Keyword arguments of *header* (the derivation of the Helicopter, say).
+    documentation : str
+        The function of :mod:`helifmu.fmi.docs` that gives its documentation's sections.
     native_table : Table, optional
         The native twin's variables if it has more (the Helicopter's Model Exchange
         derivatives, appended); it is Model Exchange too when some have a ``derivative``.
@@ -54,6 +56,7 @@ class Model:
     data: tuple[tuple[str, str], ...] = ()
     options: dict = field(default_factory=dict)
     native_table: Table | None = None
+    documentation: str = ""
 
     def table_of(self, kind: str) -> Table:
         """The variables of the FMU of *kind*."""
@@ -77,18 +80,20 @@ MODELS = {m.name: m for m in (
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and constant-speed "
           "main rotor, Kane's method, eqs. (14) and (34)",
           "HelicopterHooks", "helicopter", ("helicopter.h", "dopri5.h"), options={"derivation": "kane"},
-          native_table=HELICOPTER_ME),
+          native_table=HELICOPTER_ME, documentation="helicopter_sections"),
     Model("HelicopterNE", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
           "by Newton-Euler (the paper's comparison, section 3.4)",
-          "HelicopterNEHooks", "helicopter", options={"derivation": "newton_euler"}),
+          "HelicopterNEHooks", "helicopter", options={"derivation": "newton_euler"},
+          documentation="helicopter_sections"),
     Model("Controller", CONTROLLER,
           "Nonlinear flight controller for the Helicopter FMU: position loops with integral action, "
           "attitude loop inverting eq. (34) with the rotor's gyroscopic terms, yaw through the tail rotor",
-          "ControllerHooks", "controller", ("controller.h",)),
+          "ControllerHooks", "controller", ("controller.h",), documentation="controller_sections"),
     Model("References", REFERENCES,
           "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
-          "ReferencesHooks", "references", ("references.h",), data=(("references", "references.csv"),)),
+          "ReferencesHooks", "references", ("references.h",), data=(("references", "references.csv"),),
+          documentation="references_sections"),
 )}
 
 

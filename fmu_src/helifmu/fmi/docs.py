@@ -84,22 +84,35 @@ def _pre(text: str) -> str:
     return f"<pre>{html.escape(inspect.cleandoc(text))}</pre>"
 
 
-def sections_for(model: str):
-    """The documentation sections of the FMU *model*."""
-    if model in ("Helicopter", "HelicopterNE"):
-        return HELICOPTER_SECTIONS
+def _timing():
+    return ("Timing", "<p>Sampled at the start of each communication step and held over it "
+            "(<code>dependencies=\"\"</code>): after doStep(t, h) the Controller outputs the commands "
+            "computed from its inputs at t, for the Helicopter's step from t to t + h; the References "
+            "output the values at t + h.</p>")
+
+
+def helicopter_sections():
+    """The Helicopter's documentation sections (both derivations)."""
+    return HELICOPTER_SECTIONS
+
+
+def controller_sections():
     from .. import controller
+    return (("Control law", _pre(controller.__doc__)), _timing(),
+            ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A gain or limit "
+             "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode, or "
+             "when it is tuned (the old value is kept).</p>"))
+
+
+def references_sections():
     from . import hooks
-    timing = ("Timing", "<p>Sampled at the start of each communication step and held over it "
-              "(<code>dependencies=\"\"</code>): after doStep(t, h) the Controller outputs the commands "
-              "computed from its inputs at t, for the Helicopter's step from t to t + h; the References "
-              "output the values at t + h.</p>")
-    if model == "Controller":
-        return (("Control law", _pre(controller.__doc__)), timing,
-                ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A gain or limit "
-                 "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode, or "
-                 "when it is tuned (the old value is kept).</p>"))
-    return (("Data", _pre(hooks.ReferencesHooks.__doc__)), timing)
+    return (("Data", _pre(hooks.ReferencesHooks.__doc__)), _timing())
+
+
+def sections_for(model: str):
+    """The documentation sections of the FMU *model* (its descriptor names them)."""
+    from .catalog import MODELS
+    return globals()[MODELS[model].documentation]()
 
 
 #: What a host needs, by kind of FMU.
