@@ -183,3 +183,28 @@ def test_the_model_exchange_helicopter_flies_the_closed_loop(built):
         np.testing.assert_allclose(me[f"Helicopter.{name}"], cs[f"Helicopter.{name}"], rtol=0, atol=1e-3, err_msg=name)
     with pytest.raises(ValueError, match="not a Model Exchange FMU"):
         Master(ssp, model_exchange=("Controller",)).run(0.1)
+
+
+def test_fmu_states_in_model_exchange(fmu, tmp_path):
+    """Get, set and serialize the state in continuous-time mode: the continuous states and
+    the derivatives come back, in the same instance and in a new one."""
+    unzip = extract(str(fmu), unzipdir=str(tmp_path / "fmu"))
+    rng = np.random.default_rng(5)
+    params, x, f = _random(rng)
+    a = _ME(fmu, unzip, params)
+    before = a.dx(x, f)
+    state = a.m.getFMUstate()
+    blob = a.m.serializeFMUstate(state)
+    a.dx(x + 0.5, f * 0.5)                          # somewhere else
+    a.m.setFMUstate(state)
+    after = np.zeros(13)
+    a.m.getDerivatives(after.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), 13)
+    assert np.array_equal(after, before)
+    b = _ME(fmu, unzip, {})                         # default parameters: the state brings its own
+    b.m.setFMUstate(b.m.deSerializeFMUstate(blob))
+    again = np.zeros(13)
+    b.m.getDerivatives(again.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), 13)
+    assert np.array_equal(again, before)
+    for m in (a, b):
+        m.m.terminate()
+        m.m.freeInstance()
