@@ -64,6 +64,19 @@ _SIGNATURES = {
     "fmi2GetBooleanStatus": (c_int, [c_void_p, c_int, c_void_p]),
     "fmi2GetStringStatus": (c_int, [c_void_p, c_int, c_void_p]),
 }
+#: Model Exchange's functions, where the FMU has them.
+_ME_SIGNATURES = {
+    "fmi2SetTime": (c_int, [c_void_p, c_double]),
+    "fmi2SetContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
+    "fmi2GetContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
+    "fmi2GetDerivatives": (c_int, [c_void_p, c_void_p, c_size_t]),
+    "fmi2GetEventIndicators": (c_int, [c_void_p, c_void_p, c_size_t]),
+    "fmi2GetNominalsOfContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
+    "fmi2EnterEventMode": (c_int, [c_void_p]),
+    "fmi2NewDiscreteStates": (c_int, [c_void_p, c_void_p]),
+    "fmi2EnterContinuousTimeMode": (c_int, [c_void_p]),
+    "fmi2CompletedIntegratorStep": (c_int, [c_void_p, c_int, c_void_p, c_void_p]),
+}
 
 
 #: The default of an argument of :meth:`RawFMU.instantiate` (None is NULL).
@@ -95,6 +108,10 @@ class RawFMU:
         for fn, (restype, argtypes) in _SIGNATURES.items():
             f = getattr(self.lib, fn)
             f.restype, f.argtypes = restype, argtypes
+        for fn, (restype, argtypes) in _ME_SIGNATURES.items():
+            f = getattr(self.lib, fn, None)
+            if f is not None:
+                f.restype, f.argtypes = restype, argtypes
         self.log: list[tuple[int, str]] = []
 
         def logger(env, instance, status, category, message):

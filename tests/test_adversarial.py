@@ -436,3 +436,87 @@ def test_a_crash_in_the_child_fails_the_test():
         isolated(segfault)
     with pytest.raises(Crashed, match="hung"):
         isolated(lambda: __import__("time").sleep(10), timeout=0.5)
+
+
+#: FMI 2.0 Model Exchange: the states in which each function may be called (section 3.2.3).
+ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
+ME_ALLOWED = {
+    "fmi2SetTime": {"EventMode", "ContinuousTimeMode"},
+    "fmi2SetContinuousStates": {"ContinuousTimeMode"},
+    "fmi2GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+    "fmi2GetDerivatives": {"EventMode", "ContinuousTimeMode", "Terminated"},
+    "fmi2GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+    "fmi2GetNominalsOfContinuousStates": {"Instantiated", "EventMode", "ContinuousTimeMode", "Terminated"},
+    "fmi2EnterEventMode": {"EventMode", "ContinuousTimeMode"},
+    "fmi2NewDiscreteStates": {"EventMode"},
+    "fmi2EnterContinuousTimeMode": {"EventMode"},
+    "fmi2CompletedIntegratorStep": {"ContinuousTimeMode"},
+    "fmi2Terminate": {"EventMode", "ContinuousTimeMode"},
+    "fmi2DoStep": set(),
+}
+
+
+def _me_into(fmu, phase):
+    c = fmu.instantiate(kind=0)
+    assert c, fmu.messages()
+    if phase == "Instantiated":
+        return c
+    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK and fmu.lib.fmi2EnterInitializationMode(c) == OK
+    if phase == "InitializationMode":
+        return c
+    assert fmu.lib.fmi2ExitInitializationMode(c) == OK
+    if phase == "ContinuousTimeMode":
+        assert fmu.lib.fmi2EnterContinuousTimeMode(c) == OK
+    if phase == "Terminated":
+        assert fmu.lib.fmi2Terminate(c) == OK
+    return c
+
+
+def _me_call(fmu, c, function):
+    n = fmu.md.numberOfContinuousStates
+    x = (c_double * n)(*[0.0] * n)
+    flags = (c_int * 2)()
+    info = (ctypes.c_byte * 64)()
+    lib = fmu.lib
+    return {
+        "fmi2SetTime": lambda: lib.fmi2SetTime(c, 0.0),
+        "fmi2SetContinuousStates": lambda: lib.fmi2SetContinuousStates(c, x, n),
+        "fmi2GetContinuousStates": lambda: lib.fmi2GetContinuousStates(c, x, n),
+        "fmi2GetDerivatives": lambda: lib.fmi2GetDerivatives(c, x, n),
+        "fmi2GetEventIndicators": lambda: lib.fmi2GetEventIndicators(c, None, 0),
+        "fmi2GetNominalsOfContinuousStates": lambda: lib.fmi2GetNominalsOfContinuousStates(c, x, n),
+        "fmi2EnterEventMode": lambda: lib.fmi2EnterEventMode(c),
+        "fmi2NewDiscreteStates": lambda: lib.fmi2NewDiscreteStates(c, info),
+        "fmi2EnterContinuousTimeMode": lambda: lib.fmi2EnterContinuousTimeMode(c),
+        "fmi2CompletedIntegratorStep": lambda: lib.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(flags, 0),
+                                                                              ctypes.byref(flags, 4)),
+        "fmi2Terminate": lambda: lib.fmi2Terminate(c),
+        "fmi2DoStep": lambda: lib.fmi2DoStep(c, 0.0, 0.01, 1),
+    }[function]()
+
+
+def _me_call_table(fmu_file, unzip_dir):
+    fmu = RawFMU(fmu_file, unzip_dir)
+    wrong = []
+    for function, allowed in ME_ALLOWED.items():
+        for phase in ME_PHASES:
+            c = _me_into(fmu, phase)
+            fmu.log.clear()
+            got = _me_call(fmu, c, function)
+            if phase in allowed:
+                if got != OK:
+                    wrong.append((function, phase, got, fmu.messages()))
+            elif got != ERROR or "not allowed in state" not in fmu.messages():
+                wrong.append((function, phase, got, fmu.messages()))
+            assert fmu.lib.fmi2Reset(c) == OK
+            fmu.lib.fmi2FreeInstance(c)
+    return wrong
+
+
+@pytest.mark.parametrize("key", [k for k in FMUS if k == "native/Helicopter"])
+def test_the_fmi2_model_exchange_call_table(built, unzipped, key):
+    """The Model Exchange instance of the native Helicopter against FMI 2.0's table of
+    section 3.2.3: every function allowed exactly where the standard allows it (at a level
+    state, where every call succeeds), refused with a message elsewhere; no co-simulation
+    step in Model Exchange."""
+    assert isolated(_me_call_table, built[key], unzipped[key]) == []
