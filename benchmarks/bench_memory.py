@@ -8,7 +8,6 @@ hour within 50 MB of the minute).
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile

@@ -14,7 +14,7 @@ import select
 import signal
 import time
 import traceback
-from ctypes import (CFUNCTYPE, POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p)
+from ctypes import (CFUNCTYPE, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p)
 from pathlib import Path
 
 from fmpy import read_model_description

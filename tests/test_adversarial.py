@@ -11,7 +11,7 @@ import math
 import os
 import shutil
 import struct
-from ctypes import byref, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import byref, c_double, c_int, c_uint, c_void_p
 from pathlib import Path
 
 import pytest

@@ -148,8 +148,7 @@ class _Component:
         self.input_vrs: list[int] = []
 
     def instantiate(self):
-        (self.slave.model if isinstance(self.slave, _ModelExchangeSlave) else self.slave).instantiate(
-            callbacks=self.callbacks)
+        self.slave.instantiate(callbacks=self.callbacks)
         self.phase = "instantiated"
 
     def refusal(self, e: FMICallException) -> str:
@@ -428,6 +427,12 @@ class _Pacer:
 PLOT_POINTS = 20000
 
 
+def _columns(rows, names):
+    """``(time, {name: values})`` of rows ``(t, value, ...)``."""
+    data = np.array(rows, dtype=float).reshape(-1, len(names) + 1)
+    return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(names)}
+
+
 class MemorySink:
     """Keeps every row written: the Result of :meth:`Master.run` without a file."""
 
@@ -438,8 +443,7 @@ class MemorySink:
         self.rows.append((t, *row))
 
     def close(self):
-        data = np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1)
-        return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
+        return _columns(self.rows, self.names)
 
 
 class _Thinned:
@@ -454,7 +458,7 @@ class _Thinned:
         self._i += 1
 
     def _thin_close(self):
-        return MemorySink.close(type("_", (), {"rows": self._kept, "names": self.names})())
+        return _columns(self._kept, self.names)
 
 
 class CsvSink(_Thinned):

@@ -862,7 +862,6 @@ fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real indicators[], siz
 fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {
     BEGIN("fmi2EnterEventMode", EVENT_MODE | CONTINUOUS_TIME_MODE);
-    ME_ONLY("fmi2EnterEventMode");
     c->s.phase = EVENT_MODE;
     return fmi2OK;
 }
@@ -883,7 +882,6 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
 {
     BEGIN("fmi2EnterContinuousTimeMode", EVENT_MODE);
-    ME_ONLY("fmi2EnterContinuousTimeMode");
     c->s.phase = CONTINUOUS_TIME_MODE;
     return fmi2OK;
 }
