@@ -47,7 +47,7 @@ def c_host(tmp_path_factory) -> CHost:
 def built(tmp_path_factory) -> dict[str, Path]:
     """Every FMU of the project, built from this checkout."""
     out = tmp_path_factory.mktemp("models")
-    return {("native/" if p.parent.name == "native" else "") + p.stem: p for p in build_all(out)}
+    return {(f"{p.parent.name}/" if p.parent != out else "") + p.stem: p for p in build_all(out)}
 
 
 @pytest.fixture(scope="session")

@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from helifmu.fmi.catalog import every_fmu
+from helifmu.fmi.catalog import every_fmu, fmu_key
 from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated
 
-FMUS = [("native/" if kind == "native" else "") + m.name for m, kind in every_fmu()]
+FMUS = [fmu_key(m, kind) for m, kind in every_fmu()]
 HELICOPTERS = [k for k in FMUS if k.endswith(("Helicopter", "HelicopterNE"))]
 
 #: FMI 2.0 co-simulation: the states in which each function may be called (section 4.2.4).

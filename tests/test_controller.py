@@ -12,6 +12,7 @@ from fmpy.fmi1 import FMICallException
 
 from helifmu.controller import ControllerError, FlightController
 from helifmu.fmi.build import build_all
+from helifmu.fmi.catalog import every_fmu, fmu_key
 from helifmu.coefficients import make_rhs
 from helifmu.variables import CONTROLLER, DEFAULTS, STATES
 
@@ -129,9 +130,9 @@ def references_fmu(built, request):
     return built[request.param]
 
 
-@pytest.mark.parametrize("model", [("native/" if k == "native" else "") + m.name for m, k in
-                                   __import__("helifmu.fmi.catalog", fromlist=["every_fmu"]).every_fmu()])
+@pytest.mark.parametrize("model", [fmu_key(m, k) for m, k in every_fmu(None)])
 def test_every_fmu_validates_and_documents_every_variable(built, model):
+    """FMI 2.0 and 3.0 alike."""
     from fmpy import read_model_description
     out = subprocess.run([str(__import__("pathlib").Path(__import__("sys").executable).with_name("fmpy")),
                           "validate", str(built[model])], capture_output=True, text=True)

@@ -44,9 +44,9 @@ def test_validates_and_keeps_the_interface(built, model):
     assert key(a)[:len(key(b))] == key(b)              # the twin's interface, more appended
     assert all(v.causality == "local" and v.name.startswith("der(") for v in a.modelVariables[len(key(b)):])
     assert [u.variable.name for u in a.outputs] == [u.variable.name for u in b.outputs]
-    assert a.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["fmu.c"]
+    assert a.buildConfigurations[0].sourceFileSets[0].sourceFiles == ["fmi2.c"]
     with zipfile.ZipFile(native) as z:
-        assert {"sources/fmu.c", "sources/model.h", f"binaries/linux64/{model}.so"} <= set(z.namelist())
+        assert {"sources/fmi2.c", "sources/runtime.h", "sources/model.h", f"binaries/linux64/{model}.so"} <= set(z.namelist())
 
 
 @pytest.mark.parametrize("model", NATIVE)

@@ -1,6 +1,7 @@
-"""The native win64 DLLs, run: under Wine, by a small host cross-compiled with MinGW-w64
-(tests/c_host/fmu_run.c, the same source as its linux64 build). Each native FMU loads with
-a ``file:///Z:/...`` resource URI, runs the same scenario as on linux64 to 1e-12, takes a
+"""The native win64 DLLs, FMI 2.0 and FMI 3.0, run: under Wine, by a small host
+cross-compiled with MinGW-w64 (tests/c_host/fmu_run.c, the same source as its linux64 build,
+for either version). Each native FMU loads with its resources on ``Z:`` (a ``file:///Z:/...``
+URI in FMI 2.0, a path in FMI 3.0), runs the same scenario as on linux64 to 1e-12, takes a
 state serialized on linux64 and continues from it as linux64 does, and refuses a bad step.
 CI installs Wine (Debian's wine64) and MinGW-w64; elsewhere the tests are skipped."""
 from __future__ import annotations
@@ -16,7 +17,8 @@ from fmpy import extract, read_model_description
 
 from conftest import REPO
 from helifmu.fmi.build import FMI_HEADERS
-from helifmu.fmi.catalog import MODELS
+from helifmu.fmi.catalog import MODELS, fmu_key
+from helifmu.runtime.build import PLATFORMS
 
 WINE = shutil.which("wine64") or ("/usr/lib/wine/wine64" if Path("/usr/lib/wine/wine64").exists() else None)
 MINGW = shutil.which("x86_64-w64-mingw32-gcc")
@@ -37,24 +39,31 @@ SCENARIOS = {
 
 
 @pytest.fixture(scope="module")
-def hosts(tmp_path_factory):
-    """fmu_run for linux64 (cc) and win64 (MinGW-w64), and a Wine prefix of its own."""
-    folder = tmp_path_factory.mktemp("fmu_run")
+def wine_prefix(tmp_path_factory):
+    """A Wine prefix of the tests' own."""
+    return {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wine") / "prefix"), "WINEDEBUG": "-all"}
+
+
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def hosts(request, tmp_path_factory, wine_prefix):
+    """fmu_run of an FMI version for linux64 (cc) and win64 (MinGW-w64)."""
+    version = request.param
+    folder = tmp_path_factory.mktemp(f"fmu_run{version}")
     src = str(REPO / "tests" / "c_host" / "fmu_run.c")
-    subprocess.run(["cc", "-std=c99", "-O2", f"-I{FMI_HEADERS}", src, "-o", str(folder / "fmu_run"), "-ldl"],
-                   check=True)
-    subprocess.run([MINGW, "-std=c99", "-O2", f"-I{FMI_HEADERS}", src, "-o", str(folder / "fmu_run.exe"),
-                    "-static-libgcc"], check=True)
-    env = {**os.environ, "WINEPREFIX": str(folder / "wineprefix"), "WINEDEBUG": "-all"}
-    return {"linux": [str(folder / "fmu_run")], "wine": [WINE, str(folder / "fmu_run.exe")], "env": env}
+    flags = ["-std=c99", "-O2", f"-I{FMI_HEADERS}", f"-DFMI_VERSION={version}", src]
+    subprocess.run(["cc", *flags, "-o", str(folder / "fmu_run"), "-ldl"], check=True)
+    subprocess.run([MINGW, *flags, "-o", str(folder / "fmu_run.exe"), "-static-libgcc"], check=True)
+    return {"linux": [str(folder / "fmu_run")], "wine": [WINE, str(folder / "fmu_run.exe")], "env": wine_prefix,
+            "version": version, "kind": "native" if version == 2 else "fmi3"}
 
 
 def _run(hosts, platform, fmu, unzip, steps, values, outputs, env=None):
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     args = [f"{vr[n]}={v!r}" for n, v in values.items()] + [f"@{vr[n]}" for n in outputs]
+    env = {**hosts["env"], **(env or {}), "TIME_VR": str(vr.get("time", 0))}
     r = subprocess.run([*hosts[platform], str(unzip), md.coSimulation.modelIdentifier, md.guid, str(steps), "0.01",
-                        *args], capture_output=True, text=True, timeout=180, env={**hosts["env"], **(env or {})})
+                        *args], capture_output=True, text=True, timeout=180, env=env)
     assert r.returncode == 0, (platform, r.stdout, r.stderr)
     lines = dict(line.split(" ", 1) for line in r.stdout.strip().splitlines())
     return (np.array([float(x) for x in lines.get("values", "").split()]), float(lines["time"]),
@@ -63,14 +72,14 @@ def _run(hosts, platform, fmu, unzip, steps, values, outputs, env=None):
 
 @pytest.mark.parametrize("model", NATIVE)
 def test_the_win64_dll_runs_as_the_linux64_library(built, model, hosts, tmp_path):
-    fmu = built[f"native/{model}"]
+    fmu = built[fmu_key(model, hosts["kind"])]
     unzip = Path(extract(str(fmu), unzipdir=str(tmp_path / "fmu")))
-    assert (unzip / "binaries" / "win64" / f"{model}.dll").exists()
+    assert (unzip / "binaries" / PLATFORMS[hosts["version"]][1] / f"{model}.dll").exists()
     values, outputs = SCENARIOS[model]
     linux, t_l, bad_l = _run(hosts, "linux", fmu, unzip, 150, values, outputs)
     windows, t_w, bad_w = _run(hosts, "wine", fmu, unzip, 150, values, outputs)
     np.testing.assert_allclose(windows, linux, rtol=1e-12, atol=1e-12)
-    assert t_w == t_l and bad_l == bad_w == 3     # a bad step: fmi2Error on both
+    assert t_w == t_l and bad_l == bad_w == 3     # a bad step: Error on both
     # a state serialized on linux64, continued on win64: as linux64 continues it
     state = tmp_path / "state.bin"
     _run(hosts, "linux", fmu, unzip, 100, values, [], env={"STATE_OUT": str(state)})

@@ -1,4 +1,4 @@
-"""A fixed-step co-simulation master on fmpy's FMU2Slave, driven by an SSP 1.0 file.
+"""A fixed-step co-simulation master on fmpy's FMU2Slave and FMU3Slave, driven by an SSP 1.0 file.
 
 Orderings, at each communication point t_k:
 
@@ -33,7 +33,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error)
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error, fmi2Warning)
 
 from .cli import UserError
 from .ssp import System, read_ssp
@@ -113,6 +113,43 @@ class _ModelExchangeSlave:
             raise FMICallException(function="fmi2CompletedIntegratorStep", status=fmi2Discard)
 
 
+class _FMI3Slave:
+    """An FMI 3.0 Co-Simulation FMU (fmpy's FMU3Slave) with the calls the master makes of an
+    FMI 2.0 one: the experiment of fmi2SetupExperiment goes to fmi3EnterInitializationMode,
+    getReal and setReal are fmi3GetFloat64 and fmi3SetFloat64, and a step after which the FMU
+    asks to terminate the simulation (terminateSimulation = true) is a refused step."""
+
+    def __init__(self, md, unzip, name):
+        from fmpy.fmi3 import FMU3Slave
+
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.experiment = {}
+
+    def __getattr__(self, name):   # exitInitializationMode, terminate, freeInstance ...
+        return getattr(self.fmu, name)
+
+    def instantiate(self, log_message):
+        self.fmu.instantiate(logMessage=log_message)
+
+    def setupExperiment(self, tolerance=None, startTime=0.0):
+        self.experiment = {"tolerance": tolerance, "startTime": startTime}
+
+    def enterInitializationMode(self):
+        self.fmu.enterInitializationMode(**self.experiment)
+
+    def getReal(self, vrs):
+        return self.fmu.getFloat64(vrs)
+
+    def setReal(self, vrs, values):
+        self.fmu.setFloat64(vrs, values)
+
+    def doStep(self, t, h):
+        _, terminate, _, _ = self.fmu.doStep(t, h)
+        if terminate:
+            raise FMICallException(function="fmi3DoStep", status=fmi2Discard)
+
+
 class _Component:
     def __init__(self, name: str, fmu: Path, workdir: Path, model_exchange: bool = False,
                  tolerance: float | None = None):
@@ -120,6 +157,10 @@ class _Component:
 
         self.name = name
         self.md = read_model_description(str(fmu))
+        self.fmi3 = self.md.fmiVersion.startswith("3")
+        if self.fmi3 and model_exchange:
+            raise UserError(f"--model-exchange {name}: {fmu.name} is an FMI 3.0 FMU; the master drives Model "
+                            f"Exchange FMUs of FMI 2.0 (models/native/)")
         self.dir = extract(str(fmu), unzipdir=str(workdir / name))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
@@ -129,14 +170,21 @@ class _Component:
                 raise UserError(f"--model-exchange {name}: {fmu.name} is not a Model Exchange FMU")
             self.slave = _ModelExchangeSlave(self.md, self.dir, name,
                                              tolerance or float(self.md.defaultExperiment.tolerance or 1e-6))
+        elif self.fmi3:
+            self.slave = _FMI3Slave(self.md, self.dir, name)
         else:
             self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                    modelIdentifier=self.md.coSimulation.modelIdentifier,
                                    instanceName=name)
         self.log: list[tuple[int, str]] = []   # the FMU's messages: (status, text)
 
-        def logger(env, instance, status, category, message):
+        def logger(env, instance, status, category, message):   # FMI 2.0: the message is a format
             self.log.append((status, (message or b"").decode("utf-8", "replace").replace("%%", "%")))
+
+        def log_message(env, status, category, message):   # FMI 3.0: plain text
+            self.log.append((status, (message or b"").decode("utf-8", "replace")))
+
+        self.log_message = log_message
 
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -148,12 +196,16 @@ class _Component:
         self.input_vrs: list[int] = []
 
     def instantiate(self):
-        self.slave.instantiate(callbacks=self.callbacks)
+        if self.fmi3:
+            self.slave.instantiate(self.log_message)
+        else:
+            self.slave.instantiate(callbacks=self.callbacks)
         self.phase = "instantiated"
 
     def refusal(self, e: FMICallException) -> str:
-        """The FMU's own words for a refused call: its last error or discard message."""
-        said = [m for status, m in self.log if status >= fmi2Discard]
+        """The FMU's own words for a refused call: its last warning, discard or error message
+        (an FMI 3.0 FMU that ends the run says why with a warning)."""
+        said = [m for status, m in self.log if status >= fmi2Warning]
         return f"{self.name}: {said[-1] if said else f'{e.function} failed with status {e.status}'}"
 
     def read_outputs(self):
@@ -196,7 +248,7 @@ class Master:
             raise UserError(f"tolerance {tolerance!r}: must be positive and finite")
         self.ssp = Path(ssp)
         if not self.ssp.is_file():
-            built_here = self.ssp.resolve().parent in (REPO_MODELS, REPO_MODELS / "native")
+            built_here = self.ssp.resolve().parent in (REPO_MODELS, REPO_MODELS / "native", REPO_MODELS / "fmi3")
             raise UserError(f"{self.ssp}: no such file" + (" (python build_fmu.py builds it)" if built_here else ""))
         try:
             self.system: System = read_ssp(self.ssp)
@@ -371,7 +423,8 @@ class Master:
                     if e.status != fmi2Discard:
                         raise
                     # an FMU refused the step (its log says why): the run ends at t, cleanly
-                    stopped = (f"{c.name} refused the step from t = {t!r} s (fmi2Discard): the run ends "
+                    how = "terminateSimulation" if e.function == "fmi3DoStep" else "fmi2Discard"
+                    stopped = (f"{c.name} refused the step from t = {t!r} s ({how}): the run ends "
                                f"there ({c.refusal(e).split(': ', 1)[1]})")
                     break
                 if (k + 1) % every == 0 or k + 1 == n_steps:

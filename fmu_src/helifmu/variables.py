@@ -33,6 +33,13 @@ UNITS: dict[str, dict[str, int]] = {
     "m.s": {"m": 1, "s": 1},
     "1": {},
 }
+#: The quantity of each unit: the name and ``quantity`` of its FMI 3.0 ``Float64Type``.
+QUANTITIES: dict[str, str] = {
+    "m": "Length", "m/s": "Velocity", "m/s2": "Acceleration", "rad": "Angle", "rad/s": "AngularVelocity",
+    "rad/s2": "AngularAcceleration", "kg": "Mass", "kg.m2": "MomentOfInertia", "N": "Force", "N.m": "Torque",
+    "s": "Time", "1/s": "Rate", "1/s2": "RatePerSecond", "1/s3": "RatePerSecondSquared", "m.s": "Absement",
+    "1": "Dimensionless",
+}
 
 
 @dataclass(frozen=True)

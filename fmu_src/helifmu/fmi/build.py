@@ -5,7 +5,7 @@ Each model of :data:`helifmu.fmi.catalog.MODELS` is built in each of its kinds b
 calling the ``helifmu`` package it bundles, loaded under a private module name made from a
 hash of its files, so that it runs the code it bundles even where another helifmu is
 importable, and FMUs of different builds load side by side), the native twin into
-``models/native/``; then the SSPs of the closed loop.
+``models/native/`` and as FMI 3.0 into ``models/fmi3/``; then the SSPs of the closed loop.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import fmpy
 
 from .catalog import DEFAULT_DATA, MODELS, REPO, fmu_path
 
-#: The FMI 2.0 headers the runtime is compiled with (those fmpy ships).
+#: The FMI 2.0 and 3.0 headers the runtime is compiled with (those fmpy ships).
 FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
 DEFAULT_OUT = REPO / "models"
 
@@ -52,7 +52,7 @@ def build_loop_ssp(out_dir: Path, plant: str = "Helicopter") -> Path:
                      default_set="nominal", stop_time=60.0, step_size=0.01)
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python", "native")) -> list[Path]:
+def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python", "native", "fmi3")) -> list[Path]:
     """Build the FMUs of the models *names* (default: all) in *kinds* into *out_dir*, and the
     loops' SSPs whose FMUs are all there."""
     from ..equations import DERIVATIONS_BUILT, load
@@ -75,7 +75,8 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
                 if kind in kinds:
                     built.append(build_fmu(model, kind, fmu_path(out_dir, model, kind), Path(tmp), FMI_HEADERS,
                                            compilers, data))
-    for folder, plant in ((out_dir, "Helicopter"), (out_dir, "HelicopterNE"), (Path(out_dir) / "native", "Helicopter")):
+    for folder, plant in ((out_dir, "Helicopter"), (out_dir, "HelicopterNE"), (Path(out_dir) / "native", "Helicopter"),
+                          (Path(out_dir) / "fmi3", "Helicopter")):
         if all((Path(folder) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
             built.append(build_loop_ssp(folder, plant))
     return built
@@ -86,10 +87,10 @@ def _main(argv) -> int:
 
     parser = argparse.ArgumentParser(
         prog="build_fmu.py", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-        description="Build the project's FMI 2.0 co-simulation FMUs into a folder: each model as a Python FMU "
-                    "(OUT/<model>.fmu) and, where it has one, its native C twin (OUT/native/<model>.fmu); then "
-                    "the SSPs of the closed loop (OUT/HelicopterLoop.ssp, OUT/HelicopterLoopNE.ssp, "
-                    "OUT/native/HelicopterLoop.ssp).")
+        description="Build the project's FMUs into a folder: each model as an FMI 2.0 Python FMU "
+                    "(OUT/<model>.fmu) and, where it has one, its native C twin as FMI 2.0 (OUT/native/<model>.fmu) "
+                    "and FMI 3.0 (OUT/fmi3/<model>.fmu); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
+                    "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp).")
     parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")

@@ -3,8 +3,9 @@
 A :class:`Model` names the model's variable table, its Python hooks (the Python FMU) and, if
 it has a native twin, the hand-written C hooks; its ``model.h`` comes from
 :mod:`helifmu.runtime.model_h`. Each model is built in the kinds :attr:`Model.kinds`:
-``python`` (``models/<name>.fmu``: the runtime in C calling the bundled Python code) and
-``native`` (``models/native/<name>.fmu``: C only).
+``python`` (``models/<name>.fmu``: the runtime in C calling the bundled Python code, FMI 2.0),
+``native`` (``models/native/<name>.fmu``: C only, FMI 2.0) and ``fmi3``
+(``models/fmi3/<name>.fmu``: the native model's C as an FMI 3.0 FMU).
 """
 from __future__ import annotations
 
@@ -14,6 +15,9 @@ from pathlib import Path
 from ..variables import CONTROLLER, HELICOPTER, HELICOPTER_ME, REFERENCES, Table
 
 REPO = Path(__file__).resolve().parents[3]
+#: The FMI version of each kind, and the folder of ``models/`` it is built into.
+FMI_VERSION = {"python": 2, "native": 2, "fmi3": 3}
+FOLDER = {"python": "", "native": "native", "fmi3": "fmi3"}
 #: Data files bundled by default (``build_fmu.py --references`` overrides them).
 DEFAULT_DATA = {"references": REPO / "models" / "references.csv"}
 
@@ -59,8 +63,8 @@ class Model:
     documentation: str = ""
 
     def table_of(self, kind: str) -> Table:
-        """The variables of the FMU of *kind*."""
-        return self.native_table if kind == "native" and self.native_table is not None else self.table
+        """The variables of the FMU of *kind* (the native ones in the FMI 3.0 kind too)."""
+        return self.native_table if kind != "python" and self.native_table is not None else self.table
 
     def model_exchange(self, kind: str) -> bool:
         """Whether the FMU of *kind* is Model Exchange too (beside Co-Simulation)."""
@@ -68,7 +72,7 @@ class Model:
 
     @property
     def kinds(self) -> tuple[str, ...]:
-        return ("python", "native") if self.native else ("python",)
+        return ("python", "native", "fmi3") if self.native else ("python",)
 
     def hooks_class(self):
         from . import hooks
@@ -97,12 +101,19 @@ MODELS = {m.name: m for m in (
 )}
 
 
-def every_fmu() -> list[tuple[Model, str]]:
-    """Every (model, kind) the build writes: the seven FMUs."""
-    return [(m, kind) for m in MODELS.values() for kind in m.kinds]
+def every_fmu(version: int | None = 2) -> list[tuple[Model, str]]:
+    """Every (model, kind) the build writes of FMI *version* (None: of both): the seven
+    FMI 2.0 FMUs, the three FMI 3.0 ones."""
+    return [(m, kind) for m in MODELS.values() for kind in m.kinds if version in (None, FMI_VERSION[kind])]
 
 
 def fmu_path(out_dir: Path, model: Model | str, kind: str) -> Path:
     """Where the build writes the FMU of *model* in *kind* under *out_dir*."""
     name = model if isinstance(model, str) else model.name
-    return Path(out_dir) / ("native" if kind == "native" else "") / f"{name}.fmu"
+    return Path(out_dir) / FOLDER[kind] / f"{name}.fmu"
+
+
+def fmu_key(model: Model | str, kind: str) -> str:
+    """The FMU's path under ``models/`` without ``.fmu``: ``Helicopter``, ``native/Helicopter``,
+    ``fmi3/Helicopter`` (how the tests name the FMUs they build)."""
+    return fmu_path(Path(), model, kind).with_suffix("").as_posix()

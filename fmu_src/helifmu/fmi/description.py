@@ -1,11 +1,13 @@
-"""modelDescription.xml (FMI 2.0 co-simulation) of every FMU, from its variable table.
+"""modelDescription.xml (FMI 2.0 and FMI 3.0) of every FMU, from its variable table.
 
-One writer for both kinds: the variables with their units (UnitDefinitions), the
-capabilities that the runtime (``runtime/fmu.c``) has, the log categories it uses, the
-default experiment, and ModelStructure: every output with ``dependencies=""`` (no direct
-feedthrough: a master sees no algebraic loop) and every calculated output in InitialUnknowns
-with the variables it is computed from. The GUID is a hash of the FMU's contents, so that
-the same sources give the same FMU.
+One writer for every kind and version: the variables with their units (UnitDefinitions; in
+FMI 3.0 a Float64Type per quantity too), the capabilities that the runtime
+(``runtime/runtime.h``) has, the log categories it uses, the default experiment, and
+ModelStructure: every output with ``dependencies=""`` (no direct feedthrough: a master sees
+no algebraic loop), in Model Exchange the state derivatives with the states and inputs they
+depend on, and the unknowns of initialization. The GUID (FMI 3.0's instantiationToken) is a
+hash of the FMU's contents, so that the same sources give the same FMU. FMI 3.0 FMUs list
+their sources in ``sources/buildDescription.xml`` (:func:`build_description`).
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 from .. import __version__
-from ..variables import UNITS, Table
+from ..variables import QUANTITIES, UNITS, Table
 
 #: The default experiment of every FMU: (startTime, stopTime, stepSize, tolerance).
 DEFAULT_EXPERIMENT = (0.0, 10.0, 0.01, 1e-6)
@@ -30,13 +32,48 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def model_description(name: str, table: Table, description: str, guid: str, generator: str,
-                      source_files=("fmu.c",), derivative_dependencies: dict | None = None) -> bytes:
-    """The XML of the FMU *name*; *generator* completes ``generationTool``. With
-    *derivative_dependencies* (``{derivative name: [names of the states and inputs it
-    depends on]}``) the FMU is Model Exchange too: the variables with a ``derivative`` are
-    the state derivatives, in table order the continuous states."""
+def _structure(table: Table, derivative_dependencies: dict | None):
+    """What ModelStructure lists, by variable: ``(outputs, derivatives, initial unknowns)``,
+    each a list of ``(variable, names it depends on or None for all)``."""
+    me = derivative_dependencies is not None
+    outputs = [(v, ()) for v in table if v.causality == "output"]
+    derivatives = [(v, sorted(derivative_dependencies[v.name], key=table.vr)) for v in table if me and v.derivative]
+    initial = [(v, None if v.causality == "local" else v.depends_on)   # a derivative: of everything known
+               for v in table if (v.causality == "output" or v.derivative and me) and v.initial != "exact"]
+    return outputs, derivatives, initial
+
+
+def _common(root: Element, table: Table, version: int) -> None:
+    """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
+    used = dict.fromkeys([*(v.unit for v in table), *(("s",) if version == 3 else ())])   # FMI 3.0: time
+    units = SubElement(root, "UnitDefinitions")
+    for unit in used:
+        SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
+    if version == 3:
+        types = SubElement(root, "TypeDefinitions")
+        for unit in used:
+            SubElement(types, "Float64Type", name=QUANTITIES[unit], quantity=QUANTITIES[unit], unit=unit)
+    categories = SubElement(root, "LogCategories")
+    for category, text in LOG_CATEGORIES:
+        SubElement(categories, "Category", name=category, description=text.replace("fmi2", f"fmi{version}"))
+    SubElement(root, "DefaultExperiment", startTime=_number(start), stopTime=_number(stop),
+               stepSize=_number(step), tolerance=_number(tolerance))
+
+
+def model_description(name: str, table: Table, description: str, guid: str, generator: str,
+                      source_files=("fmi2.c",), derivative_dependencies: dict | None = None,
+                      version: int = 2) -> bytes:
+    """The XML of the FMU *name* in FMI *version* (2 or 3); *generator* completes
+    ``generationTool``. With *derivative_dependencies* (``{derivative name: [names of the
+    states and inputs it depends on]}``) the FMU is Model Exchange too: the variables with a
+    ``derivative`` are the state derivatives, in table order the continuous states."""
+    make = _fmi3 if version == 3 else _fmi2
+    root = make(name, table, description, guid, generator, source_files, derivative_dependencies)
+    return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
@@ -63,14 +100,7 @@ def model_description(name: str, table: Table, description: str, guid: str, gene
         files = SubElement(cs, "SourceFiles")
         for f in source_files:
             SubElement(files, "File", name=f)
-    units = SubElement(root, "UnitDefinitions")
-    for unit in dict.fromkeys(v.unit for v in table):
-        SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
-    categories = SubElement(root, "LogCategories")
-    for category, text in LOG_CATEGORIES:
-        SubElement(categories, "Category", name=category, description=text)
-    SubElement(root, "DefaultExperiment", startTime=_number(start), stopTime=_number(stop),
-               stepSize=_number(step), tolerance=_number(tolerance))
+    _common(root, table, 2)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
@@ -83,28 +113,83 @@ def model_description(name: str, table: Table, description: str, guid: str, gene
         if v.derivative and derivative_dependencies is not None:
             real["derivative"] = str(table.vr(v.derivative) + 1)
         SubElement(SubElement(variables, "ScalarVariable", attrs), "Real", real)
+    index = {v.name: str(i) for i, v in enumerate(table, 1)}   # FMI 2.0 refers by index from 1
+    outputs, derivatives, initial = _structure(table, derivative_dependencies)
     structure = SubElement(root, "ModelStructure")
-    outputs = SubElement(structure, "Outputs")
-    for i, v in enumerate(table, 1):
-        if v.causality == "output":
-            SubElement(outputs, "Unknown", index=str(i), dependencies="")
-    if derivative_dependencies is not None:
-        derivatives = SubElement(structure, "Derivatives")
-        for i, v in enumerate(table, 1):
-            if v.derivative:
-                SubElement(derivatives, "Unknown", index=str(i), dependencies=" ".join(
-                    str(table.vr(n) + 1) for n in sorted(derivative_dependencies[v.name], key=table.vr)))
-    initial = [(i, v) for i, v in enumerate(table, 1)
-               if (v.causality == "output" or v.derivative and derivative_dependencies is not None)
-               and v.initial != "exact"]
+    listed = SubElement(structure, "Outputs")
+    for v, _ in outputs:
+        SubElement(listed, "Unknown", index=index[v.name], dependencies="")
+    if derivatives:
+        listed = SubElement(structure, "Derivatives")
+        for v, names in derivatives:
+            SubElement(listed, "Unknown", index=index[v.name], dependencies=" ".join(index[n] for n in names))
     if initial:
-        unknowns = SubElement(structure, "InitialUnknowns")
-        for i, v in initial:
-            if v.causality == "local":   # a derivative at initialization: of everything known
-                SubElement(unknowns, "Unknown", index=str(i))
-            else:
-                SubElement(unknowns, "Unknown", index=str(i),
-                           dependencies=" ".join(str(table.vr(n) + 1) for n in v.depends_on))
+        listed = SubElement(structure, "InitialUnknowns")
+        for v, names in initial:
+            attrs = {"index": index[v.name]}
+            if names is not None:
+                attrs["dependencies"] = " ".join(index[n] for n in names)
+            SubElement(listed, "Unknown", attrs)
+    return root
+
+
+#: The independent variable of FMI 3.0, appended to the table (runtime.h's TIME_VR).
+TIME = ("time", "Simulation time")
+
+
+def _fmi3(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": name, "instantiationToken": guid, "description": description,
+        "author": "helifmu developers", "version": __version__, "license": "MIT",
+        "generationTool": f"helifmu {__version__} ({generator})", "variableNamingConvention": "flat"})
+    common = {"modelIdentifier": name, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+              "canGetAndSetFMUState": "true", "canSerializeFMUState": "true"}
+    if derivative_dependencies is not None:
+        SubElement(root, "ModelExchange", {**common, "providesDirectionalDerivatives": "true",
+                                           "providesAdjointDerivatives": "true",
+                                           "needsCompletedIntegratorStep": "false"})
+    SubElement(root, "CoSimulation", {**common, "canHandleVariableCommunicationStepSize": "true",
+                                      "maxOutputDerivativeOrder": "0", "mightReturnEarlyFromDoStep": "true",
+                                      "hasEventMode": "false", "providesIntermediateUpdate": "false"})
+    _common(root, table, 3)
+    variables = SubElement(root, "ModelVariables")
+    for vr, v in enumerate(table):
+        attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
+                 "causality": v.causality, "variability": v.variability}
+        if v.initial:
+            attrs["initial"] = v.initial
+        attrs["declaredType"] = QUANTITIES[v.unit]
+        attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
+        if v.start is not None:
+            attrs["start"] = _number(v.start)
+        if v.derivative and derivative_dependencies is not None:
+            attrs["derivative"] = str(table.vr(v.derivative))
+        SubElement(variables, "Float64", attrs)
+    SubElement(variables, "Float64", {"name": TIME[0], "valueReference": str(len(table)), "description": TIME[1],
+                                      "causality": "independent", "variability": "continuous",
+                                      "declaredType": QUANTITIES["s"], "unit": "s"})
+    vr = {v.name: str(i) for i, v in enumerate(table)}   # FMI 3.0 refers by value reference
+    outputs, derivatives, initial = _structure(table, derivative_dependencies)
+    structure = SubElement(root, "ModelStructure")
+    for v, _ in outputs:
+        SubElement(structure, "Output", valueReference=vr[v.name], dependencies="")
+    for v, names in derivatives:
+        SubElement(structure, "ContinuousStateDerivative", valueReference=vr[v.name],
+                   dependencies=" ".join(vr[n] for n in names))
+    for v, names in initial:
+        attrs = {"valueReference": vr[v.name]}
+        if names is not None:
+            attrs["dependencies"] = " ".join(vr[n] for n in names)
+        SubElement(structure, "InitialUnknown", attrs)
+    return root
+
+
+def build_description(name: str, source_files) -> bytes:
+    """``sources/buildDescription.xml`` of the FMI 3.0 FMU *name*: one C99 translation unit."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    files = SubElement(SubElement(root, "BuildConfiguration", modelIdentifier=name), "SourceFileSet", language="C99")
+    for f in source_files:
+        SubElement(files, "SourceFile", name=f)
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 

@@ -125,6 +125,10 @@ library beside it (or through <code>PYTHONHOME</code>). On Windows <code>python3
 on <code>PATH</code>.</p>""",
     "native": """<p>None: the binaries are C99 and need no Python; <code>sources/</code> builds
 them for another platform.</p>""",
+    "fmi3": """<p>An FMI 3.0 importer; nothing else: the binaries are C99 and need no Python;
+<code>sources/</code> (with <code>buildDescription.xml</code>) builds them for another platform.
+Besides the variables below, <code>time</code> (value reference after the last) is the
+independent variable.</p>""",
 }
 
 

@@ -1,10 +1,12 @@
 """Build one FMU of a :class:`helifmu.fmi.catalog.Model` in one kind (build time only).
 
-Both kinds are ``fmu.c`` with the model's generated ``model.h``: the native kind with its
-hand-written C hooks, the Python kind with ``python.h`` and the ``helifmu`` package in
-``resources/``. Each is compiled for linux64 with the system C compiler and for win64 with
-MinGW-w64 where installed, and ships its C sources in ``sources/`` (listed in the
-modelDescription, so that ``fmpy compile`` or another importer builds it for its platform).
+Every kind is the runtime (``runtime.h``) under its FMI layer (``fmi2.c`` or ``fmi3.c``) with
+the model's generated ``model.h``: the native kinds with its hand-written C hooks, the Python
+kind with ``python.h`` and the ``helifmu`` package in ``resources/``. Each is compiled for
+64-bit Linux with the system C compiler and for 64-bit Windows with MinGW-w64 where
+installed, into the platform folders of its FMI version, and ships its C sources in
+``sources/`` (listed in the modelDescription for FMI 2.0, in ``buildDescription.xml`` for
+FMI 3.0), so that ``fmpy compile`` or another importer builds it for its platform.
 """
 from __future__ import annotations
 
@@ -17,8 +19,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 PACKAGE = HERE.parent
-#: The C of every FMU, and what the Python kind adds.
-RUNTIME = ("fmu.c",)
+#: The C of every FMU by FMI version (the first file is the one to compile), and what the
+#: Python kind adds.
+RUNTIME = {2: ("fmi2.c", "runtime.h"), 3: ("fmi3.c", "runtime.h")}
+#: The platform folders of binaries/ by FMI version: (64-bit Linux, 64-bit Windows).
+PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")
 FLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-unused-parameter", "-Wno-format-truncation", "-Werror")
 _PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
@@ -65,10 +70,12 @@ def _header(model, kind: str, guid: str, data: dict) -> str:
     from . import model_h
 
     tolerance = DEFAULT_EXPERIMENT[3]
+    table = model.table_of(kind)
+    kind = "python" if kind == "python" else "native"   # the hooks: the FMI version does not matter
     python = (model.hooks, source_tag(), model.hooks_class().n_internal) if kind == "python" else None
     make = getattr(model_h, model.header)
     if model.header == "helicopter":
-        return make(kind, model.name, guid, tolerance, python=python, table=model.table_of(kind), **model.options)
+        return make(kind, model.name, guid, tolerance, python=python, table=table, **model.options)
     if model.header == "references":
         csv = Path(data["references"])
         times, rows = read_references(csv) if kind == "native" else ((), ())
@@ -85,15 +92,17 @@ def _python_import_library(work: Path, dlltool: str) -> Path:
     return lib
 
 
-def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: Path, compilers: dict) -> dict:
-    """``{archive path: file}`` of the binaries of *name* compiled from *src*."""
+def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: Path, compilers: dict,
+                     version: int = 2) -> dict:
+    """``{archive path: file}`` of the binaries of *name* compiled from *src* (FMI *version*)."""
     binaries = {}
-    common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / "fmu.c")]
+    linux, windows = PLATFORMS[version]
+    common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / RUNTIME[version][0])]
     if sys.platform.startswith("linux") and shutil.which("cc"):
         out = work / f"{name}.so"
         # a Python FMU leaves CPython's symbols to the process (a Python host, or a preloaded libpython)
         subprocess.run(["cc", "-shared", "-fPIC", *common, "-o", str(out), "-lm", "-ldl", "-lpthread"], check=True)
-        binaries[f"binaries/linux64/{name}.so"] = out
+        binaries[f"binaries/{linux}/{name}.so"] = out
     mingw = compilers.get("win64")
     if mingw:
         out = work / f"{name}.dll"
@@ -104,19 +113,21 @@ def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: P
                 raise RuntimeError("MinGW-w64's dlltool is needed for the win64 binary of a Python FMU")
             libs = [str(_python_import_library(work, dlltool))]
         subprocess.run([mingw, "-shared", *common, "-o", str(out), "-static-libgcc", *libs], check=True)
-        binaries[f"binaries/win64/{name}.dll"] = out
+        binaries[f"binaries/{windows}/{name}.dll"] = out
     return binaries
 
 
 def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compilers: dict, data: dict) -> Path:
     """Write the FMU of *model* (:class:`helifmu.fmi.catalog.Model`) in *kind* to *out*."""
-    from ..fmi.description import content_guid, model_description
+    from ..fmi.catalog import FMI_VERSION
+    from ..fmi.description import build_description, content_guid, model_description
     from ..fmi.docs import index_html
 
+    version = FMI_VERSION[kind]
     stage = work / f"{model.name}_{kind}"
     src = stage / "sources"
     src.mkdir(parents=True)
-    c_files = (*RUNTIME, *(PYTHON_RUNTIME if kind == "python" else model.native))
+    c_files = (*RUNTIME[version], *(PYTHON_RUNTIME if kind == "python" else model.native))
     for f in c_files:
         shutil.copy(HERE / f, src / f)
     resources = {}
@@ -128,17 +139,24 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
         model.hooks_class()(str(root))  # a bad data file fails the build, not the FMU
         resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
     generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
-    description = model.description + (" (native C99)" if kind == "native" else "")
+    description = model.description + ("" if kind == "python" else " (native C99)")
     table = model.table_of(kind)
     me = derivative_dependencies(table) if model.model_exchange(kind) else None
     # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
-    parts = [model_description(model.name, table, description, _PLACEHOLDER_GUID, generator, derivative_dependencies=me),
+    sources = RUNTIME[version][:1]
+
+    def xml_with(guid):
+        return model_description(model.name, table, description, guid, generator, sources, me, version)
+
+    parts = [xml_with(_PLACEHOLDER_GUID),
              _header(model, kind, _PLACEHOLDER_GUID, data).encode(),
              *((HERE / f).read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
     guid = content_guid(*parts)
     (src / "model.h").write_text(_header(model, kind, guid, data))
-    xml = model_description(model.name, table, description, guid, generator, derivative_dependencies=me)
-    binaries = compile_binaries(model.name, kind, src, stage, fmi_headers, compilers)
+    xml = xml_with(guid)
+    if version == 3:
+        (src / "buildDescription.xml").write_bytes(build_description(model.name, sources))
+    binaries = compile_binaries(model.name, kind, src, stage, fmi_headers, compilers, version)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
