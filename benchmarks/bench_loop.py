@@ -1,7 +1,7 @@
 """Benchmark: wall time of the 60 s closed loop (Controller, Helicopter, References FMUs at
-a 0.01 s communication step) as a real-time factor: the Python and the native loops
-through the project's master, and the native loop in ecospy's ``ecos simulate`` (C++, no
-Python).
+a 0.01 s communication step) as a real-time factor: the Python, the native FMI 2.0 and the
+native FMI 3.0 loops through the project's master, and the native loops in ecospy's
+``ecos simulate`` (C++, no Python).
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
@@ -54,7 +54,8 @@ def main(argv=None) -> int:
     print("| FMUs | master, ordering | wall time | per step | real-time factor |")
     print("|---|---|---:|---:|---:|")
     native = args.ssp.parent / "native" / args.ssp.name
-    for kind, ssp in (("Python", args.ssp), ("native C99", native)):
+    fmi3 = args.ssp.parent / "fmi3" / args.ssp.name
+    for kind, ssp in (("Python", args.ssp), ("native C99", native), ("native C99, FMI 3.0", fmi3)):
         if not ssp.exists():
             continue
         for ordering in ORDERINGS:
@@ -67,10 +68,11 @@ def main(argv=None) -> int:
         wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
         print(f"| native C99, Helicopter as Model Exchange | helifmu-loop, gauss-seidel | {wall:.3f} s "
               f"| {wall / 6000 * 1e6:.0f} µs | {60.0 / wall:.0f}x |")
-    wall = ecos_wall(native, args.repeat) if native.exists() else None
-    if wall:
-        print(f"| native C99 | ecos simulate, jacobi | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
-              f"| {60.0 / wall:.0f}x |")
+    for kind, ssp in (("native C99", native), ("native C99, FMI 3.0", fmi3)):
+        wall = ecos_wall(ssp, args.repeat) if ssp.exists() else None
+        if wall:
+            print(f"| {kind} | ecos simulate, jacobi | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
+                  f"| {60.0 / wall:.0f}x |")
     print("\ngoal: at least 100x real time")
     return 0
 

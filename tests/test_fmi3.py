@@ -120,6 +120,18 @@ def test_the_fmi3_loop_equals_the_fmi2_native_loop_to_round_off(built):
     assert np.abs(a["Helicopter.q1"] - a["References.q1_ref"])[-1] < 0.05   # and it flies
 
 
+def test_ecos_runs_the_fmi3_loop_as_the_project_master(built):
+    """A master not built on fmpy (libecos, C++, FMI 3.0 through fmi4c) runs the FMI 3.0
+    SSP: equal to helifmu-loop --ordering jacobi on it."""
+    from test_loop import H, NAMES, _ecos_run
+
+    ssp = built["fmi3/HelicopterLoop"]
+    ours = Master(ssp, ordering="jacobi").run(stop_time=20.0)
+    theirs = _ecos_run(ssp, NAMES, int(round(20.0 / H)))
+    for j, name in enumerate(NAMES):
+        np.testing.assert_allclose(theirs[:, j], ours[name][1:], rtol=0, atol=1e-9, err_msg=name)
+
+
 def _slave(fmu, tmp_path, name):
     md = read_model_description(str(fmu))
     s = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / name)),

@@ -242,7 +242,7 @@ def _ecos_discard(ssp):
     return t, q5
 
 
-@pytest.mark.parametrize("loop", ["HelicopterLoop", "native/HelicopterLoop"])
+@pytest.mark.parametrize("loop", ["HelicopterLoop", "native/HelicopterLoop", "fmi3/HelicopterLoop"])
 def test_a_refused_step_in_ecos_neither_hangs_nor_crashes(built, loop):
     """ecos 0.7.2 does not look at doStep's status: it goes on calling doStep, which the FMU
     refuses (fmi2Error, logged: not allowed in StepFailed), so that the Helicopter stays at

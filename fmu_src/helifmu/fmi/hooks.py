@@ -1,6 +1,6 @@
 """The models of the Python FMUs, as the hooks the FMI runtime calls (``runtime/python.h``).
 
-The runtime (``runtime/fmu.c``, the same for the native FMUs) does the FMI part: the state
+The runtime (``runtime/runtime.h``, the same for the native FMUs) does the FMI part: the state
 machine, the checks of every value, the parameters' rules, FMU states. It keeps the values
 ``v`` (by value reference) and the model's own numbers ``w``; before each hook it copies them
 into :attr:`Hooks.v` and :attr:`Hooks.w`, and after a hook that returned ``""`` it copies them

@@ -1,5 +1,5 @@
 /*
- * The native Controller's hooks for fmu.c: sampled at the start of each communication step
+ * The native Controller's hooks for runtime.h: sampled at the start of each communication step
  * and held over it, as helifmu/fmi/hooks.py. Included by the generated model.h after
  * model_constants and control_law.
  */

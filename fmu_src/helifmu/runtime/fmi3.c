@@ -42,6 +42,11 @@ static void host_log(const Host *host, const char *name, int status, const char 
 #define TOKEN_NAME "instantiationToken"
 #define TOKEN_WORD "instantiation token"
 #define TIME_VR N_VARS
+/* FMI 3.0: values can be read when instantiated (the start values); StepMode after
+   terminateSimulation is StepMode to the standard: inputs can be set */
+#define MASK_GET ANY_PHASE
+#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | STEP_FAILED | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#define MASK_DERIVATIVES (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
 
 #include "runtime.h"
 

@@ -1,5 +1,5 @@
 /*
- * The native Helicopter's hooks for fmu.c: eqs. (14) and (34) integrated by dopri5.h over
+ * The native Helicopter's hooks for runtime.h: eqs. (14) and (34) integrated by dopri5.h over
  * each communication step with the inputs held. Included by the generated model.h after
  * model_constants and model_rhs.
  */

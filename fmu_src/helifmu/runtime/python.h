@@ -1,5 +1,5 @@
 /*
- * The hooks of the Python FMUs for fmu.c: each forwards to the model's Python object, an
+ * The hooks of the Python FMUs for runtime.h: each forwards to the model's Python object, an
  * instance of a class of helifmu.fmi.hooks (PY_CLASS), loaded from the helifmu package in
  * the FMU's resources/ under the private module name _helifmu_<PY_TAG>. The object owns two
  * bytearrays, _v and _w (N_VARS and N_INTERNAL doubles): before a hook the runtime copies the

@@ -91,9 +91,17 @@ enum {
 
 static const char *phase_name(int phase);
 
-/* Allowed phases of the functions both versions share (their state machines agree here). */
+/* Allowed phases of the functions both versions share; a layer defines its own where its
+   standard differs. */
+#ifndef MASK_GET
 #define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#endif
+#ifndef MASK_SET
 #define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#endif
+#ifndef MASK_DERIVATIVES
+#define MASK_DERIVATIVES (EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#endif
 
 typedef struct {
     /* everything that determines the future: an FMU state is a copy of this */
@@ -702,11 +710,15 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
 /* ---- Model Exchange -------------------------------------------------------------------- */
 #ifdef MODEL_EXCHANGE
 /* The derivatives at the present state and inputs into v (the DERIVED variables and those
-   that are states too); Discard at the body-123 singularity, as a co-simulation step. */
+   that are states too); Discard at the body-123 singularity, as a co-simulation step;
+   before initialization ends, Error for parameters that break their rules (not checked
+   yet). */
 static Status update_derivatives(Instance *c, const char *function)
 {
     char message[512];
     double dx[N_STATES];
+    if ((c->s.phase & (INSTANTIATED | INITIALIZATION)) && !model_check_parameters(c->s.v, message, sizeof message))
+        return FAIL("%s: %s", function, message);
     if (!model_check_state(c->s.v, message, sizeof message)) {
         logf_(c, RT_DISCARD, "%s at t = %.17g s: %s", function, c->s.time, message);
         return RT_DISCARD;
@@ -718,10 +730,17 @@ static Status update_derivatives(Instance *c, const char *function)
     return RT_OK;
 }
 
+/* BEGIN of the functions of Model Exchange only: a Co-Simulation instance of the same FMU
+   refuses them in every phase. */
+#define ME_BEGIN(function, mask)                                                            \
+    BEGIN(function, mask);                                                                  \
+    if (!c->model_exchange)                                                                 \
+    return FAIL("%s: the instance is Co-Simulation (Model Exchange only)", function)
+
 static Status set_time(void *comp, const char *function, double time)
 {
     char a[32];
-    BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
+    ME_BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
     if (!isfinite(time))
         return FAIL("%s: time = %s: must be a finite number", function, repr(time, a, sizeof a));
     c->s.time = time;
@@ -736,7 +755,7 @@ static Status wrong_nx(Instance *c, const char *function, size_t nx)
 static Status set_continuous_states(void *comp, const char *function, const double x[], size_t nx)
 {
     char a[32];
-    BEGIN(function, CONTINUOUS_TIME_MODE);
+    ME_BEGIN(function, CONTINUOUS_TIME_MODE);
     if (nx != N_STATES)
         return wrong_nx(c, function, nx);
     NOT_NULL(function, x);
@@ -750,7 +769,7 @@ static Status set_continuous_states(void *comp, const char *function, const doub
 
 static Status get_continuous_states(void *comp, const char *function, double x[], size_t nx)
 {
-    BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    ME_BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
     if (nx != N_STATES)
         return wrong_nx(c, function, nx);
     NOT_NULL(function, x);
@@ -762,7 +781,7 @@ static Status get_continuous_states(void *comp, const char *function, double x[]
 static Status get_derivatives(void *comp, const char *function, double dx[], size_t nx)
 {
     Status status;
-    BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    ME_BEGIN(function, MASK_DERIVATIVES);
     if (nx != N_STATES)
         return wrong_nx(c, function, nx);
     NOT_NULL(function, dx);
@@ -776,7 +795,7 @@ static Status get_derivatives(void *comp, const char *function, double dx[], siz
 
 static Status get_nominals(void *comp, const char *function, double x_nominal[], size_t nx, int mask)
 {
-    BEGIN(function, mask);
+    ME_BEGIN(function, mask);
     if (nx != N_STATES)
         return wrong_nx(c, function, nx);
     NOT_NULL(function, x_nominal);
@@ -787,20 +806,20 @@ static Status get_nominals(void *comp, const char *function, double x_nominal[],
 
 static Status get_event_indicators(void *comp, const char *function, size_t ni)
 {
-    BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    ME_BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
     return ni ? FAIL("%s: ni = %u: the FMU has no event indicators", function, (unsigned)ni) : RT_OK;
 }
 
 static Status enter_event_mode(void *comp, const char *function)
 {
-    BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
+    ME_BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
     c->s.phase = EVENT_MODE;
     return RT_OK;
 }
 
 static Status enter_continuous_time_mode(void *comp, const char *function)
 {
-    BEGIN(function, EVENT_MODE);
+    ME_BEGIN(function, EVENT_MODE);
     c->s.phase = CONTINUOUS_TIME_MODE;
     return RT_OK;
 }
@@ -812,7 +831,7 @@ static Status completed_integrator_step(void *comp, const char *function, int *e
                                         int *terminate_simulation)
 {
     char message[512];
-    BEGIN(function, CONTINUOUS_TIME_MODE);
+    ME_BEGIN(function, CONTINUOUS_TIME_MODE);
     *enter_event_mode = 0;
     *terminate_simulation = 0;
     if (!model_check_state(c->s.v, message, sizeof message)) {
