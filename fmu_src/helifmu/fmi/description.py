@@ -43,6 +43,15 @@ def _structure(table: Table, derivative_dependencies: dict | None):
     return outputs, derivatives, initial
 
 
+def _variable(vr: int, v) -> dict:
+    """The attributes of the variable *v* at *vr* that both versions write alike."""
+    attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
+             "causality": v.causality, "variability": v.variability}
+    if v.initial:
+        attrs["initial"] = v.initial
+    return attrs
+
+
 def _common(root: Element, table: Table, version: int) -> None:
     """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
@@ -103,10 +112,7 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
     _common(root, table, 2)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
-        attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
-                 "causality": v.causality, "variability": v.variability}
-        if v.initial:
-            attrs["initial"] = v.initial
+        attrs = _variable(vr, v)
         real = {"unit": v.unit}
         if v.start is not None:
             real = {"start": _number(v.start), **real}
@@ -154,10 +160,7 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
     _common(root, table, 3)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
-        attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
-                 "causality": v.causality, "variability": v.variability}
-        if v.initial:
-            attrs["initial"] = v.initial
+        attrs = _variable(vr, v)
         attrs["declaredType"] = QUANTITIES[v.unit]
         attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
         if v.start is not None:
