@@ -39,6 +39,7 @@ from .cli import UserError
 from .ssp import System, read_ssp
 
 ORDERINGS = ("gauss-seidel", "jacobi")
+ENGINES = ("auto", "compiled", "fmpy")
 #: Where build_fmu.py writes the SSPs by default.
 REPO_MODELS = Path(__file__).resolve().parents[2] / "models"
 
@@ -54,6 +55,7 @@ class Result:
     stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
     parameters: dict | None = None   # every component's parameters after initialization
+    engine: str = "fmpy"   # which engine ran it (Master's engine)
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -150,6 +152,52 @@ class _FMI3Slave:
             raise FMICallException(function="fmi3DoStep", status=fmi2Discard)
 
 
+class _TableSlave:
+    """A table played as the References FMU plays its rows: at time t the last row at or
+    before t (within 1e-9 s relative), the first before it; the outputs by value reference."""
+
+    def __init__(self, times, rows):
+        self.times, self.rows, self.t = np.asarray(times, float), np.asarray(rows, float), 0.0
+
+    def row(self):
+        limit = self.t + 1e-9 * max(1.0, abs(self.t))
+        return self.rows[max(0, int(np.searchsorted(self.times, limit, side="right")) - 1)]
+
+    def instantiate(self, *args, **kwargs):
+        pass
+
+    def setupExperiment(self, tolerance=None, startTime=0.0):
+        self.t = startTime
+
+    def getReal(self, vrs):
+        return [float(x) for x in self.row()[list(vrs)]]
+
+    def doStep(self, t, h):
+        self.t = t + h
+
+    def setReal(self, vrs, values):
+        pass
+
+    enterInitializationMode = exitInitializationMode = terminate = freeInstance = lambda self: None
+
+
+def read_table(path: Path, md) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of a references CSV (helifmu.fmi.hooks.read_references: its rules and
+    messages) as ``(times, rows by the value references of md's outputs)``."""
+    from .fmi.hooks import read_references
+
+    try:
+        times, rows = read_references(path)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    header = ("q1_ref", "q2_ref", "q3_ref", "q6_ref")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    table = np.zeros((len(times), max(vr.values()) + 1))
+    for j, name in enumerate(header):
+        table[:, vr[name]] = [r[j] for r in rows]
+    return np.asarray(times, float), table
+
+
 class _Component:
     def __init__(self, name: str, fmu: Path, workdir: Path, model_exchange: bool = False,
                  tolerance: float | None = None):
@@ -165,17 +213,11 @@ class _Component:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.output_vrs = [self.vr[n] for n in self.outputs]
-        if model_exchange:
-            if self.md.modelExchange is None:
-                raise UserError(f"--model-exchange {name}: {fmu.name} is not a Model Exchange FMU")
-            self.slave = _ModelExchangeSlave(self.md, self.dir, name,
-                                             tolerance or float(self.md.defaultExperiment.tolerance or 1e-6))
-        elif self.fmi3:
-            self.slave = _FMI3Slave(self.md, self.dir, name)
-        else:
-            self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                                   modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                   instanceName=name)
+        if model_exchange and self.md.modelExchange is None:
+            raise UserError(f"--model-exchange {name}: {fmu.name} is not a Model Exchange FMU")
+        self.model_exchange, self.tolerance = model_exchange, tolerance
+        self.table = None   # (times, rows by value reference): played instead of the FMU
+        self.slave = None
         self.log: list[tuple[int, str]] = []   # the FMU's messages: (status, text)
 
         def logger(env, instance, status, category, message):   # FMI 2.0: the message is a format
@@ -195,8 +237,26 @@ class _Component:
         self.sources: list[tuple[int, list[int]]] = []  # (component index, output indices)
         self.input_vrs: list[int] = []
 
+    def make_slave(self):
+        """The fmpy object that the fmpy engine drives (it loads the binary)."""
+        if self.table is not None:
+            self.slave = _TableSlave(*self.table)
+        elif self.model_exchange:
+            self.slave = _ModelExchangeSlave(self.md, self.dir, self.name,
+                                             self.tolerance or float(self.md.defaultExperiment.tolerance or 1e-6))
+        elif self.fmi3:
+            self.slave = _FMI3Slave(self.md, self.dir, self.name)
+        else:
+            self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                                   modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+
+    def binary(self) -> str:
+        return str(Path(self.dir) / "binaries" / "linux64" / f"{self.md.coSimulation.modelIdentifier}.so")
+
     def instantiate(self):
-        if self.fmi3:
+        if self.table is not None:
+            self.slave.instantiate()
+        elif self.fmi3:
             self.slave.instantiate(self.log_message)
         else:
             self.slave.instantiate(callbacks=self.callbacks)
@@ -233,13 +293,28 @@ class Master:
         Jacobi only: exchange the outputs after initialization before the first step.
     model_exchange : sequence of str
         Components to drive through their Model Exchange interface (CVode over each step).
+    references : path, optional
+        A references CSV (as ``build_fmu.py --references`` takes) played instead of the
+        component ``References``: another scenario without building an FMU.
+    engine : str
+        ``compiled``: the inner loop in C (:mod:`helifmu.loop`; FMI 2.0 Co-Simulation FMUs,
+        Linux); ``fmpy``: fmpy's FMU2Slave and FMU3Slave; ``auto`` (default): compiled where
+        it can be (not with FMI 3.0, Model Exchange or real-time pacing), else fmpy. Both make
+        the same FMI calls in the same order: the same results.
     """
 
     def __init__(self, ssp, step_size: float = 0.01, ordering: str = "gauss-seidel",
                  parameter_set: str | None = None, values: dict | None = None,
-                 tolerance: float | None = None, initial_exchange: bool = True, model_exchange=()):
+                 tolerance: float | None = None, initial_exchange: bool = True, model_exchange=(),
+                 references=None, engine: str = "auto"):
         self.initial_exchange = initial_exchange
         self.model_exchange = tuple(model_exchange)
+        if engine not in ENGINES:
+            raise UserError(f"engine {engine!r}: choose one of {', '.join(ENGINES)}")
+        self.engine = engine
+        self.references = Path(references) if references is not None else None
+        if self.references is not None and not self.references.is_file():
+            raise UserError(f"--references {self.references}: no such file")
         if ordering not in ORDERINGS:
             raise UserError(f"ordering {ordering!r}: choose one of {', '.join(ORDERINGS)}")
         if not (step_size > 0.0 and np.isfinite(step_size)):
@@ -310,7 +385,18 @@ class Master:
                                 f"(components: {', '.join(self.system.components)})")
             comps = [_Component(n, work / "ssp" / src, work / "fmus", n in self.model_exchange, self.tolerance)
                      for n, src in self.system.components.items()]
+            if self.references is not None:
+                player = next((c for c in comps if c.name == "References"), None)
+                if player is None:
+                    raise UserError(f"--references: the system has no component References "
+                                    f"(components: {', '.join(self.system.components)})")
+                player.table = read_table(self.references, player.md)
+            engine = self.engine_for(comps, real_time)
             try:
+                if engine == "compiled":
+                    return self._simulate_compiled(comps, start, h, n_steps, progress, sink, every)
+                for c in comps:
+                    c.make_slave()
                 return self._simulate(comps, start, h, n_steps, progress, sink, every, real_time)
             except FMICallException as e:   # an FMU refused a call: its own words
                 c = next((c for c in comps if any(s >= fmi2Error for s, _ in c.log)), None)
@@ -320,11 +406,11 @@ class Master:
             finally:
                 for c in comps:   # as far as each got; an error here must not hide the first
                     try:
-                        if c.phase == "initialized":
+                        if c.phase == "initialized" and c.slave is not None:
                             c.slave.terminate()
                     except FMICallException:
                         pass
-                    if c.phase != "new":
+                    if c.phase != "new" and c.slave is not None:
                         c.slave.freeInstance()
                 shutil.rmtree(work, ignore_errors=True)
 
@@ -341,8 +427,26 @@ class Master:
             c.sources = [(src, outs) for src, (outs, _) in by_source.items()]
             c.input_vrs = [vr for _, ins in by_source.values() for vr in ins]
 
-    def _apply_parameters(self, comps):
+    def engine_for(self, comps, real_time: bool = False) -> str:
+        """The engine a run of *comps* takes (see the class's *engine*)."""
+        from . import loop
+
+        why = ("an FMI 3.0 FMU" if any(c.fmi3 for c in comps) else "Model Exchange" if self.model_exchange
+               else "real-time pacing" if real_time else None)
+        if self.engine == "fmpy" or (self.engine == "auto" and (why or not loop.available())):
+            return "fmpy"
+        if why:
+            raise UserError(f"engine compiled: not with {why} (use engine fmpy or auto)")
+        if not loop.available():
+            raise UserError(f"engine compiled: the C loop cannot be built here ({loop._error or 'not Linux'})")
+        return "compiled"
+
+    def parameter_calls(self, comps) -> list[tuple[int, int, float]]:
+        """``(component index, value reference, value)`` of every parameter and start value
+        to set, each checked: a name the system has, a variable that can be set."""
         by_name = {c.name: c for c in comps}
+        index = {c.name: i for i, c in enumerate(comps)}
+        calls = []
         for full, value in self.parameters.items():
             comp, _, var = full.partition(".")
             if comp not in by_name or var not in by_name[comp].vr:
@@ -351,7 +455,12 @@ class Master:
             if by_name[comp].md.modelVariables[by_name[comp].vr[var]].causality == "output" and \
                     by_name[comp].md.modelVariables[by_name[comp].vr[var]].initial != "exact":
                 raise UserError(f"{full}: calculated by the FMU, it cannot be set")
-            by_name[comp].slave.setReal([by_name[comp].vr[var]], [float(value)])
+            calls.append((index[comp], by_name[comp].vr[var], float(value)))
+        return calls
+
+    def _apply_parameters(self, comps):
+        for i, vr, value in self.parameter_calls(comps):
+            comps[i].slave.setReal([vr], [value])
 
     @staticmethod
     def _transfer(c, comps):
@@ -361,6 +470,68 @@ class Master:
                 v = comps[src].values
                 values += [v[i] for i in outs]
             c.slave.setReal(c.input_vrs, values)
+
+    def _simulate_compiled(self, comps, start, h, n_steps, progress, sink, every):
+        """:meth:`_simulate` with the inner loop in C: the same calls in the same order."""
+        from .loop import LoopError
+
+        t_wall = _time.perf_counter()
+        self._wire(comps)
+        gauss_seidel = self.ordering == "gauss-seidel"
+        loop = loop_of(comps)
+        for c in comps:
+            c.phase = "compiled"   # the loop frees its own instances
+        names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
+        stopped, parameters, initialized = None, {}, False
+        bar = _Progress(start, start + n_steps * h) if progress else None
+        try:
+            try:
+                loop.setup(start, self.tolerance)
+                for i, vr, value in self.parameter_calls(comps):
+                    loop.set(i, [vr], [value])
+                loop.initialize(gauss_seidel)
+                initialized = True
+                for i, c in enumerate(comps):
+                    names_p = [v.name for v in c.md.modelVariables if v.causality == "parameter"]
+                    if names_p and c.table is None:
+                        parameters.update({f"{c.name}.{n}": v for n, v in
+                                           zip(names_p, loop.get(i, [c.vr[n] for n in names_p]))})
+                sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
+                sink.write(start, loop.values())
+                chunk = max(every, (2000 // every) * every)
+                rows = np.empty((chunk, len(names)))
+                for k0 in range(0, n_steps, chunk):
+                    n = min(chunk, n_steps - k0)
+                    try:
+                        loop.run(start, h, k0, n, gauss_seidel, k0 > 0 or self.initial_exchange, rows=rows)
+                    except LoopError as e:
+                        if e.status != 2:
+                            raise
+                        t = start + (k0 + loop.done) * h
+                        stopped = (f"{comps[e.component].name} refused the step from t = {t!r} s (fmi2Discard): "
+                                   f"the run ends there ({e.message})")
+                        n = loop.done
+                    ks = np.arange(k0, k0 + n)
+                    keep = ((ks + 1) % every == 0) | (ks + 1 == n_steps)
+                    sink.write_many(start + (ks[keep] + 1) * h, rows[:n][keep])
+                    if bar:
+                        bar.update(start + (k0 + n) * h)
+                    if stopped:
+                        break
+            except LoopError as e:
+                if e.component < 0:
+                    raise UserError(e.message) from None
+                raise UserError(f"{comps[e.component].name}: {e.message or 'a call failed'}") from None
+        finally:
+            if bar:
+                bar.close()
+            if initialized:
+                loop.terminate()
+            spent = loop.step_times()
+            loop.free()
+            time, values = sink.close() if initialized else (np.zeros(0), {})
+        return Result(time, values, _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)},
+                      stopped, None, parameters, "compiled")
 
     def _simulate(self, comps, start, h, n_steps, progress, sink, every, real_time=False):
         t_wall = _time.perf_counter()
@@ -442,6 +613,22 @@ class Master:
                       parameters)
 
 
+def loop_of(comps, gauss_seidel: bool = True):
+    """A :class:`helifmu.loop.CompiledLoop` of *comps* (wired by :meth:`Master._wire`):
+    every output read after each step and recorded."""
+    from .loop import CompiledLoop
+
+    offsets = np.cumsum([0] + [len(c.output_vrs) for c in comps])
+    inputs = []
+    for c in comps:
+        sources = [int(offsets[src]) + i for src, outs in c.sources for i in outs]
+        inputs.append(list(zip(c.input_vrs, sources)))
+    specs = [{"name": c.name, "table": c.table} if c.table is not None else
+             {"name": c.name, "binary": c.binary(), "guid": c.md.guid, "resources": Path(c.dir, "resources").as_uri()}
+             for c in comps]
+    return CompiledLoop(specs, [c.output_vrs for c in comps], inputs, list(range(int(offsets[-1]))))
+
+
 class _Pacer:
     """Real-time pacing: step k may not end before k + 1 steps of wall time from the start;
     the task execution time of a step (its FMI calls and recording, before any wait) is
@@ -486,20 +673,36 @@ def _columns(rows, names):
     return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(names)}
 
 
-class MemorySink:
+class _Sink:
+    def write_many(self, times, rows):
+        """Rows ``rows[i]`` at ``times[i]``."""
+        for t, row in zip(times, rows):
+            self.write(float(t), row)
+
+
+class MemorySink(_Sink):
     """Keeps every row written: the Result of :meth:`Master.run` without a file."""
 
     def open(self, names, n_rows):
-        self.names, self.rows = names, []
+        self.names, self.rows, self.blocks = names, [], []
 
     def write(self, t, row):
         self.rows.append((t, *row))
 
+    def write_many(self, times, rows):
+        if self.rows:
+            self.blocks.append(np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1))
+            self.rows = []
+        self.blocks.append(np.column_stack([times, rows]))
+
     def close(self):
-        return _columns(self.rows, self.names)
+        if self.rows:
+            self.blocks.append(np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1))
+        data = np.vstack(self.blocks) if self.blocks else np.zeros((0, len(self.names) + 1))
+        return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
 
 
-class _Thinned:
+class _Thinned(_Sink):
     """A file sink's copy of at most PLOT_POINTS rows (every k-th), for the figure."""
 
     def _thin_open(self, names, n_rows):
@@ -509,6 +712,11 @@ class _Thinned:
         if self._i % self._k == 0:
             self._kept.append((t, *row))
         self._i += 1
+
+    def _thin_many(self, data):
+        first = (-self._i) % self._k   # the first of these rows that is a k-th
+        self._kept += list(data[first::self._k])
+        self._i += len(data)
 
     def _thin_close(self):
         return _columns(self._kept, self.names)
@@ -530,6 +738,18 @@ class CsvSink(_Thinned):
     def write(self, t, row):
         self.f.write(",".join(f"{x:.17g}" for x in (t, *row)) + "\n")
         self._thin(t, row)
+
+    def write_many(self, times, rows):
+        from . import loop
+
+        data = np.column_stack([times, rows])
+        if loop.available():   # the same text, formatted in C
+            self.f.flush()
+            self.f.buffer.write(loop.csv_lines(data))
+        else:
+            line = ",".join(["%.17g"] * data.shape[1]) + "\n"
+            self.f.write("".join(line % tuple(r) for r in data.tolist()))
+        self._thin_many(data)
 
     def close(self):
         self.f.close()
@@ -554,6 +774,12 @@ class MatSink(_Thinned):
         self.f.write(np.array((t, *row), dtype="<f8").tobytes())
         self.n += 1
         self._thin(t, row)
+
+    def write_many(self, times, rows):
+        data = np.column_stack([times, rows]).astype("<f8")
+        self.f.write(data.tobytes())
+        self.n += len(data)
+        self._thin_many(data)
 
     def close(self):
         from scipy.io import savemat
@@ -726,7 +952,8 @@ def _parser() -> argparse.ArgumentParser:
         prog="helifmu-loop",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description="Run an SSP system of co-simulation FMUs (by default the helicopter's closed loop that "
-                    "build_fmu.py writes) with a fixed-step master on fmpy, and write every output of "
+                    "build_fmu.py writes) with a fixed-step master (its inner loop in C, or on fmpy), and write "
+                    "every output of "
                     "every FMU as it goes (CSV or MATLAB .mat) and a figure (PNG) beside it. A refused "
                     "step ends the run with the results so far (exit status 1); a user error is one line "
                     "(exit status 2).")
@@ -745,6 +972,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--model-exchange", action="append", default=[], metavar="COMPONENT",
                     help="drive this component through its Model Exchange interface: CVode integrates it over each "
                          "communication step (repeatable; e.g. --model-exchange Helicopter with the native loop)")
+    ap.add_argument("--references", type=Path, metavar="CSV",
+                    help="play this references CSV (header time,q1_ref,q2_ref,q3_ref,q6_ref; as build_fmu.py "
+                         "--references takes) instead of the References FMU: another scenario without a build")
+    ap.add_argument("--engine", choices=ENGINES, default="auto",
+                    help="compiled: the master's inner loop in C (FMI 2.0 Co-Simulation FMUs, Linux; compiled "
+                         "with cc on first use); fmpy: through fmpy's FMU2Slave/FMU3Slave; auto: compiled where it "
+                         "can be (not with FMI 3.0, --model-exchange or --real-time), else fmpy. The same results")
     ap.add_argument("--no-initial-exchange", action="store_true",
                     help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
     ap.add_argument("-o", "--output", type=Path,
@@ -773,7 +1007,8 @@ def _main(argv) -> int:
     if out.suffix.lower() not in SINKS:
         raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
-                    args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange)
+                    args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange,
+                    references=args.references, engine=args.engine)
     result = master.run(args.stop_time, progress=not args.no_progress, sink=SINKS[out.suffix.lower()](out),
                         output_interval=args.output_interval, real_time=args.real_time)
     if result.stopped:
@@ -788,6 +1023,7 @@ def _main(argv) -> int:
         steps_json.write_text(json.dumps(metrics, indent=1))
         print(table(metrics))
     settings = [args.ssp.name, args.ordering, f"step {args.step_size:g} s",
+                *([f"references {args.references.name}"] if args.references else []),
                 f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
                 *(f"{n} = {v:g}" for n, v in values.items())]
     lines = [f"results: {out}" + (f" (steps: {out.with_suffix('.steps.json')})" if metrics else "")]
@@ -804,8 +1040,8 @@ def _main(argv) -> int:
                      f"percentile {tm['tet_p99_s'] * 1e6:.0f} µs, max {tm['tet_max_s'] * 1e6:.0f} µs of "
                      f"{args.step_size * 1e3:g} ms; {tm['overruns']} overruns in {tm['steps']} steps ({timing})")
     span = result.time[-1] - result.time[0]
-    print(f"{int(round(span / args.step_size))} steps of {args.step_size:g} s in {result.wall_time:.2f} s wall "
-          f"time ({span / max(result.wall_time, 1e-9):.0f}x real time)\n" + "\n".join(lines))
+    print(f"{int(round(span / args.step_size))} steps of {args.step_size:g} s in {result.wall_time:.3f} s wall "
+          f"time ({span / max(result.wall_time, 1e-9):.0f}x real time, {result.engine} engine)\n" + "\n".join(lines))
     return 1 if result.stopped else 0
 
 

@@ -1,0 +1,210 @@
+"""The master's inner loop in C (``loop.c``): FMI 2.0 Co-Simulation FMUs (or tables) stepped
+without Python between the calls. :class:`CompiledLoop` wraps it with ctypes; the library is
+compiled on first use with the system C compiler into the user's cache
+(``$XDG_CACHE_HOME/helifmu``, a name from a hash of the source), and :func:`available` says
+whether that is possible here (Linux with ``cc``); :class:`helifmu.master.Master` falls back
+to fmpy's wrappers where it is not.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from ctypes import POINTER, c_char_p, c_double, c_int, c_long, c_uint, c_void_p
+from pathlib import Path
+
+import numpy as np
+
+SOURCE = Path(__file__).with_name("loop.c")
+_lib = None
+_error: str | None = None
+
+_SIGNATURES = {
+    "loop_new": (c_void_p, [c_int, POINTER(c_char_p), POINTER(c_char_p), POINTER(c_char_p), POINTER(c_char_p),
+                            c_char_p, ctypes.c_size_t]),
+    "loop_free": (None, [c_void_p]),
+    "loop_table": (c_int, [c_void_p, c_int, c_int, c_int, POINTER(c_double), POINTER(c_double)]),
+    "loop_wire": (c_int, [c_void_p, POINTER(c_int), POINTER(c_uint), POINTER(c_int), POINTER(c_uint), POINTER(c_int),
+                          c_int, POINTER(c_int)]),
+    "loop_setup": (c_int, [c_void_p, c_int, c_int, c_double, c_double]),
+    "loop_set": (c_int, [c_void_p, c_int, POINTER(c_uint), POINTER(c_double), c_int]),
+    "loop_get": (c_int, [c_void_p, c_int, POINTER(c_uint), POINTER(c_double), c_int]),
+    "loop_initialize": (c_int, [c_void_p, c_int]),
+    "loop_run": (c_int, [c_void_p, c_double, c_double, c_long, c_long, c_int, c_int, c_double, c_void_p,
+                         POINTER(c_long)]),
+    "loop_values": (c_int, [c_void_p, POINTER(c_double), c_int]),
+    "loop_terminate": (c_int, [c_void_p]),
+    "loop_failed": (c_int, [c_void_p]),
+    "loop_message": (c_char_p, [c_void_p, c_int]),
+    "loop_step_time": (c_double, [c_void_p, c_int]),
+    "loop_clock": (c_double, []),
+    "loop_csv": (c_long, [c_void_p, c_long, c_int, c_char_p, c_long]),
+}
+
+
+def _cache() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "helifmu"
+
+
+def library():
+    """The compiled loop (ctypes.CDLL), compiled if it is not in the cache yet."""
+    global _lib, _error
+    if _lib is not None:
+        return _lib
+    from ..fmi.build import FMI_HEADERS
+
+    source = SOURCE.read_bytes()
+    tag = hashlib.sha256(source + (FMI_HEADERS / "fmi2Functions.h").read_bytes()).hexdigest()[:16]
+    path = _cache() / f"loop-{tag}.so"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=path.parent) as tmp:   # then renamed: no half-written library
+            out = Path(tmp) / path.name
+            subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", "-D_POSIX_C_SOURCE=200809L",
+                            f"-I{FMI_HEADERS}", str(SOURCE), "-o", str(out), "-ldl", "-lm"],
+                           check=True, capture_output=True)
+            os.replace(out, path)
+    lib = ctypes.CDLL(str(path))
+    for name, (restype, argtypes) in _SIGNATURES.items():
+        f = getattr(lib, name)
+        f.restype, f.argtypes = restype, argtypes
+    _lib = lib
+    return lib
+
+
+def available() -> bool:
+    """Whether the compiled loop can run here (Linux, a C compiler or a cached library)."""
+    global _error
+    if not sys.platform.startswith("linux"):
+        return False
+    if _lib is not None:
+        return True
+    if _error is None:
+        try:
+            if not shutil.which("cc") and not list(_cache().glob("loop-*.so")):
+                raise FileNotFoundError("no C compiler (cc)")
+            library()
+        except (OSError, subprocess.CalledProcessError) as e:
+            _error = str(e)
+    return _error is None
+
+
+def _array(kind, values):
+    values = list(values)
+    return (kind * max(1, len(values)))(*values)
+
+
+class LoopError(Exception):
+    """A call of the loop failed: *status* (2 Discard, 3 Error, -1 the deadline), the
+    component's index and its last message."""
+
+    def __init__(self, status: int, component: int, message: str):
+        super().__init__(message)
+        self.status, self.component, self.message = status, component, message
+
+
+class CompiledLoop:
+    """FMUs (and tables) connected and stepped in C.
+
+    Parameters
+    ----------
+    components : list of dict
+        In the stepping order, each ``{"name", "binary", "guid", "resources"}`` of an
+        extracted FMI 2.0 Co-Simulation FMU, or ``{"name", "table": (times, rows)}`` (rows
+        by output value reference) for a table.
+    reads : list of list of int
+        Per component, the value references of the outputs read after each step.
+    inputs : list of list of (int, int)
+        Per component, ``(its input's value reference, index into the values read)``.
+    record : list of int
+        Indices into the values read (all components' reads, concatenated) recorded per step.
+    """
+
+    def __init__(self, components, reads, inputs, record):
+        lib = self.lib = library()
+        n = len(components)
+        enc = lambda key: _array(c_char_p, [(c.get(key) or "").encode() if c.get(key) is not None else None
+                                            for c in components])
+        err = ctypes.create_string_buffer(2048)
+        self.handle = lib.loop_new(n, enc("binary"), enc("name"), enc("guid"), enc("resources"), err, len(err))
+        if not self.handle:
+            raise LoopError(3, -1, err.value.decode("utf-8", "replace"))
+        self.names = [c["name"] for c in components]
+        for i, c in enumerate(components):
+            if "table" in c:
+                times, rows = np.asarray(c["table"][0], float), np.ascontiguousarray(c["table"][1], float)
+                lib.loop_table(self.handle, i, len(times), rows.shape[1], _array(c_double, times),
+                               _array(c_double, rows.ravel()))
+        offsets = np.cumsum([0] + [len(r) for r in reads])
+        in_offsets = np.cumsum([0] + [len(x) for x in inputs])
+        self.n_values = int(offsets[-1])
+        self.n_record = len(record)
+        lib.loop_wire(self.handle, _array(c_int, offsets), _array(c_uint, [v for r in reads for v in r]),
+                      _array(c_int, in_offsets), _array(c_uint, [vr for x in inputs for vr, _ in x]),
+                      _array(c_int, [j for x in inputs for _, j in x]), len(record), _array(c_int, record))
+
+    def _check(self, status):
+        if status:
+            i = self.lib.loop_failed(self.handle)
+            message = (self.lib.loop_message(self.handle, i) or b"").decode("utf-8", "replace")
+            raise LoopError(status, i, message)
+
+    def setup(self, start: float, tolerance: float | None = None, reset: bool = False):
+        """(fmi2Reset and) fmi2SetupExperiment of every component."""
+        self._check(self.lib.loop_setup(self.handle, int(reset), tolerance is not None, tolerance or 0.0, start))
+
+    def set(self, i: int, vrs, values):
+        self._check(self.lib.loop_set(self.handle, i, _array(c_uint, vrs), _array(c_double, values), len(vrs)))
+
+    def get(self, i: int, vrs) -> list[float]:
+        out = (c_double * max(1, len(vrs)))()
+        self._check(self.lib.loop_get(self.handle, i, _array(c_uint, vrs), out, len(vrs)))
+        return list(out)[:len(vrs)]
+
+    def initialize(self, gauss_seidel: bool = True):
+        self._check(self.lib.loop_initialize(self.handle, int(gauss_seidel)))
+
+    def values(self) -> np.ndarray:
+        out = np.empty(max(1, self.n_values))
+        self.lib.loop_values(self.handle, out.ctypes.data_as(POINTER(c_double)), self.n_values)
+        return out[:self.n_values]
+
+    def run(self, start: float, h: float, k0: int, n_steps: int, gauss_seidel: bool = True, exchange: bool = True,
+            deadline: float = 0.0, rows: np.ndarray | None = None) -> int:
+        """Steps k0 .. k0 + n_steps - 1, the recorded values into *rows* (n_steps x
+        n_record); the number of steps done. A refused call raises :class:`LoopError`
+        after the steps done are in *rows*."""
+        done = c_long(0)
+        buf = None if rows is None else rows.ctypes.data_as(c_void_p)
+        status = self.lib.loop_run(self.handle, start, h, k0, n_steps, int(gauss_seidel), int(exchange), deadline,
+                                   buf, ctypes.byref(done))
+        self.done = done.value
+        self._check(status)
+        return done.value
+
+    def terminate(self):
+        self.lib.loop_terminate(self.handle)
+
+    def step_times(self) -> list[float]:
+        return [self.lib.loop_step_time(self.handle, i) for i in range(len(self.names))]
+
+    def clock(self) -> float:
+        return self.lib.loop_clock()
+
+    def free(self):
+        if self.handle:
+            self.lib.loop_free(self.handle)
+            self.handle = None
+
+
+def csv_lines(data: np.ndarray) -> bytes:
+    """The rows of *data* as CSV lines of ``%.17g``, formatted in C."""
+    data = np.ascontiguousarray(data, dtype=float)
+    size = data.size * 25 + len(data) + 64
+    buf = ctypes.create_string_buffer(size)
+    n = library().loop_csv(data.ctypes.data_as(c_void_p), data.shape[0], data.shape[1], buf, size)
+    return buf.raw[:n]

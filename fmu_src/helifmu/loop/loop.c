@@ -1,0 +1,410 @@
+/*
+ * The inner loop of helifmu's co-simulation master in C (helifmu.loop wraps it with ctypes):
+ * FMI 2.0 Co-Simulation FMUs loaded from their binaries, connected output to input, stepped
+ * at a fixed communication step in Gauss-Seidel or Jacobi order, the recorded outputs written
+ * into the caller's array. It does what helifmu.master does through fmpy, call for call
+ * (the same FMI calls in the same order, so the same results), without Python between the
+ * calls. A component can also be a table (piecewise-constant outputs from rows, as the
+ * References FMU plays them), so that a scenario can change without building an FMU.
+ *
+ * Every function returns 0, or the FMI status of the call that failed (2 Discard, 3 Error)
+ * with the component in loop->failed and its last message in loop_message().
+ */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <math.h>
+#include <time.h>
+#include <dlfcn.h>
+
+#include "fmi2Functions.h"
+
+#define MESSAGE 1024
+
+typedef struct {
+    void *lib;
+    fmi2Component c;
+    fmi2CallbackFunctions cb;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_;
+    fmi2TerminateTYPE *terminate;
+    fmi2ResetTYPE *reset;
+    fmi2GetRealTYPE *get;
+    fmi2SetRealTYPE *set;
+    fmi2DoStepTYPE *step;
+    /* a table instead of an FMU: n_rows rows of n_columns outputs, from its times */
+    int n_rows, n_columns;
+    double *times, *rows;
+    double *shown;                     /* the outputs of a table, by column */
+    unsigned *read_vr;                 /* the outputs read after each step... */
+    double *read;                      /* ...and their latest values */
+    int n_read;
+    unsigned *in_vr;                   /* the inputs set before each step... */
+    int *in_from;                      /* ...from these indices of the values of all components */
+    double *in_values;
+    int n_in;
+    double step_time;                  /* seconds spent in doStep */
+    char message[MESSAGE];             /* the last message with status Warning or worse */
+    int message_status;
+} Component;
+
+typedef struct {
+    int n;
+    Component *comp;
+    int *offset;                       /* where component i's read values start in all */
+    double *all;
+    int n_record, *record;             /* indices into all */
+    int failed;
+} Loop;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...)
+{
+    Component *k = (Component *)env;
+    size_t j = 0;
+    (void)name;
+    (void)category;
+    if (!k || status < fmi2Warning || !message)
+        return;
+    for (size_t i = 0; message[i] && j + 1 < MESSAGE; i++) { /* the FMU's '%%' is a '%' */
+        if (message[i] == '%' && message[i + 1] == '%')
+            i++;
+        k->message[j++] = message[i];
+    }
+    k->message[j] = '\0';
+    k->message_status = status;
+}
+
+static void *symbol(Component *k, const char *name, char *err, size_t n)
+{
+    void *f = dlsym(k->lib, name);
+    if (!f)
+        snprintf(err, n, "%s not found in the binary", name);
+    return f;
+}
+
+void loop_free(Loop *loop);
+
+/* A loop of *n* components: binaries[i] the FMU's binary (NULL: a table, given by
+   loop_table), the other arrays what fmi2Instantiate takes. */
+Loop *loop_new(int n, const char **binaries, const char **names, const char **guids, const char **resources,
+               char *err, size_t err_size)
+{
+    Loop *loop = (Loop *)calloc(1, sizeof(Loop));
+    if (!loop)
+        return NULL;
+    loop->n = n;
+    loop->comp = (Component *)calloc((size_t)n, sizeof(Component));
+    loop->offset = (int *)calloc((size_t)n + 1, sizeof(int));
+    for (int i = 0; i < n; i++) {
+        Component *k = &loop->comp[i];
+        if (!binaries[i])
+            continue;
+        k->lib = dlopen(binaries[i], RTLD_NOW | RTLD_LOCAL);
+        if (!k->lib) {
+            snprintf(err, err_size, "%s: cannot load %s: %s", names[i], binaries[i], dlerror());
+            loop_free(loop);
+            return NULL;
+        }
+#define LOAD(field, name)                                                  \
+        if (!(k->field = (name##TYPE *)symbol(k, #name, err, err_size))) { \
+            loop_free(loop);                                               \
+            return NULL;                                                   \
+        }
+        LOAD(instantiate, fmi2Instantiate) LOAD(free_instance, fmi2FreeInstance)
+        LOAD(setup, fmi2SetupExperiment) LOAD(enter, fmi2EnterInitializationMode)
+        LOAD(exit_, fmi2ExitInitializationMode) LOAD(terminate, fmi2Terminate) LOAD(reset, fmi2Reset)
+        LOAD(get, fmi2GetReal) LOAD(set, fmi2SetReal) LOAD(step, fmi2DoStep)
+#undef LOAD
+        k->cb.logger = logger;
+        k->cb.allocateMemory = calloc;
+        k->cb.freeMemory = free;
+        k->cb.componentEnvironment = k;
+        k->c = k->instantiate(names[i], fmi2CoSimulation, guids[i], resources[i], &k->cb, fmi2False, fmi2False);
+        if (!k->c) {
+            snprintf(err, err_size, "%s: %s", names[i], k->message[0] ? k->message : "fmi2Instantiate failed");
+            loop_free(loop);
+            return NULL;
+        }
+    }
+    return loop;
+}
+
+void loop_free(Loop *loop)
+{
+    if (!loop)
+        return;
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        if (k->c)
+            k->free_instance(k->c);
+        if (k->lib)
+            dlclose(k->lib);   /* as fmpy does: this extraction's copy, removed after the run */
+        free(k->times); free(k->rows); free(k->shown); free(k->read_vr);   /* read: in loop->all */
+        free(k->in_vr); free(k->in_from); free(k->in_values);
+    }
+    free(loop->comp); free(loop->offset); free(loop->all); free(loop->record);
+    free(loop);
+}
+
+/* Component *i* is a table: n_rows times and rows of n_columns outputs (value references
+   0..n_columns-1); at time t it shows the last row at or before t (within 1e-9 relative),
+   the first before it. */
+int loop_table(Loop *loop, int i, int n_rows, int n_columns, const double *times, const double *rows)
+{
+    Component *k = &loop->comp[i];
+    k->n_rows = n_rows;
+    k->n_columns = n_columns;
+    k->times = (double *)malloc(sizeof(double) * (size_t)n_rows);
+    k->rows = (double *)malloc(sizeof(double) * (size_t)n_rows * (size_t)n_columns);
+    k->shown = (double *)calloc((size_t)n_columns, sizeof(double));
+    memcpy(k->times, times, sizeof(double) * (size_t)n_rows);
+    memcpy(k->rows, rows, sizeof(double) * (size_t)n_rows * (size_t)n_columns);
+    return 0;
+}
+
+static void show(Component *k, double t)
+{
+    double limit = t + 1e-9 * fmax(1.0, fabs(t));
+    int i = 0;
+    while (i < k->n_rows && k->times[i] <= limit)
+        i++;
+    i = i > 0 ? i - 1 : 0;
+    memcpy(k->shown, k->rows + (size_t)i * (size_t)k->n_columns, sizeof(double) * (size_t)k->n_columns);
+}
+
+/* The wiring: component i reads the outputs read_vr[offsets[i]..offsets[i+1]) after each
+   step (all of them concatenated: the values "all"); it sets its inputs in_vr[...] from
+   all[in_from[...]] (in_offsets likewise); record[] are indices into all. */
+int loop_wire(Loop *loop, const int *read_offsets, const unsigned *read_vr, const int *in_offsets,
+              const unsigned *in_vr, const int *in_from, int n_record, const int *record)
+{
+    int total = read_offsets[loop->n];
+    loop->all = (double *)calloc((size_t)total + 1, sizeof(double));
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        int a = read_offsets[i], b = read_offsets[i + 1], c = in_offsets[i], d = in_offsets[i + 1];
+        loop->offset[i] = a;
+        k->n_read = b - a;
+        k->read_vr = (unsigned *)malloc(sizeof(unsigned) * (size_t)(k->n_read + 1));
+        memcpy(k->read_vr, read_vr + a, sizeof(unsigned) * (size_t)k->n_read);
+        k->read = loop->all + a;
+        k->n_in = d - c;
+        k->in_vr = (unsigned *)malloc(sizeof(unsigned) * (size_t)(k->n_in + 1));
+        k->in_from = (int *)malloc(sizeof(int) * (size_t)(k->n_in + 1));
+        k->in_values = (double *)malloc(sizeof(double) * (size_t)(k->n_in + 1));
+        memcpy(k->in_vr, in_vr + c, sizeof(unsigned) * (size_t)k->n_in);
+        memcpy(k->in_from, in_from + c, sizeof(int) * (size_t)k->n_in);
+    }
+    loop->offset[loop->n] = total;
+    loop->n_record = n_record;
+    loop->record = (int *)malloc(sizeof(int) * (size_t)(n_record + 1));
+    memcpy(loop->record, record, sizeof(int) * (size_t)n_record);
+    return 0;
+}
+
+#define FAILED(i, status) (loop->failed = (i), (int)(status))
+
+static int read_outputs(Loop *loop, int i)
+{
+    Component *k = &loop->comp[i];
+    if (!k->n_read)
+        return 0;
+    if (!k->c) {
+        for (int j = 0; j < k->n_read; j++)
+            k->read[j] = k->read_vr[j] < (unsigned)k->n_columns ? k->shown[k->read_vr[j]] : 0.0;
+        return 0;
+    }
+    fmi2Status s = k->get(k->c, k->read_vr, (size_t)k->n_read, k->read);
+    return s > fmi2Warning ? FAILED(i, s) : 0;
+}
+
+static int transfer(Loop *loop, int i)
+{
+    Component *k = &loop->comp[i];
+    if (!k->n_in || !k->c)
+        return 0;
+    for (int j = 0; j < k->n_in; j++)
+        k->in_values[j] = loop->all[k->in_from[j]];
+    fmi2Status s = k->set(k->c, k->in_vr, (size_t)k->n_in, k->in_values);
+    return s > fmi2Warning ? FAILED(i, s) : 0;
+}
+
+/* fmi2Reset (a loop used again), fmi2SetupExperiment, and the table at the start time. */
+int loop_setup(Loop *loop, int reset, int tolerance_defined, double tolerance, double start)
+{
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        k->step_time = 0.0;
+        k->message[0] = '\0';
+        k->message_status = 0;
+        if (!k->c) {
+            show(k, start);
+            continue;
+        }
+        fmi2Status s = reset ? k->reset(k->c) : fmi2OK;
+        if (s <= fmi2Warning)
+            s = k->setup(k->c, tolerance_defined, tolerance, start, fmi2False, 0.0);
+        if (s > fmi2Warning)
+            return FAILED(i, s);
+    }
+    return 0;
+}
+
+int loop_set(Loop *loop, int i, const unsigned *vr, const double *values, int n)
+{
+    Component *k = &loop->comp[i];
+    if (!k->c)
+        return 0;
+    fmi2Status s = k->set(k->c, vr, (size_t)n, values);
+    return s > fmi2Warning ? FAILED(i, s) : 0;
+}
+
+int loop_get(Loop *loop, int i, const unsigned *vr, double *values, int n)
+{
+    Component *k = &loop->comp[i];
+    if (!k->c) {
+        for (int j = 0; j < n; j++)
+            values[j] = vr[j] < (unsigned)k->n_columns ? k->shown[vr[j]] : 0.0;
+        return 0;
+    }
+    fmi2Status s = k->get(k->c, vr, (size_t)n, values);
+    return s > fmi2Warning ? FAILED(i, s) : 0;
+}
+
+/* Enter initialization in every component; then, in order, set each one's inputs
+   (Gauss-Seidel: from the others' outputs read just before) and exit initialization;
+   then read every output. */
+int loop_initialize(Loop *loop, int gauss_seidel)
+{
+    int r;
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        if (k->c) {
+            fmi2Status s = k->enter(k->c);
+            if (s > fmi2Warning)
+                return FAILED(i, s);
+        }
+    }
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        if (gauss_seidel) {
+            for (int j = 0; j < loop->n; j++)
+                if ((r = read_outputs(loop, j)))
+                    return r;
+            if ((r = transfer(loop, i)))
+                return r;
+        }
+        if (k->c) {
+            fmi2Status s = k->exit_(k->c);
+            if (s > fmi2Warning)
+                return FAILED(i, s);
+        }
+    }
+    for (int i = 0; i < loop->n; i++)
+        if ((r = read_outputs(loop, i)))
+            return r;
+    return 0;
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int do_step(Loop *loop, int i, double t, double h)
+{
+    Component *k = &loop->comp[i];
+    double t0;
+    fmi2Status s;
+    if (!k->c) {
+        show(k, t + h);
+        return 0;
+    }
+    t0 = now();
+    s = k->step(k->c, t, h, fmi2True);
+    k->step_time += now() - t0;
+    return s > fmi2Warning ? FAILED(i, s) : 0;
+}
+
+/* Steps k0 .. k0+n_steps-1 from start + k h; row j of *rows* (n_record values) after step
+   k0+j. *done* is the number of steps completed. *exchange* (Jacobi): set the inputs
+   before the first of these steps. A wall-clock *deadline* (seconds of CLOCK_MONOTONIC,
+   0: none) reached returns -1. */
+int loop_run(Loop *loop, double start, double h, long k0, long n_steps, int gauss_seidel, int exchange,
+             double deadline, double *rows, long *done)
+{
+    int r;
+    *done = 0;
+    for (long k = k0; k < k0 + n_steps; k++) {
+        double t = start + (double)k * h;
+        if (gauss_seidel) {
+            for (int i = 0; i < loop->n; i++) {
+                if ((r = transfer(loop, i)) || (r = do_step(loop, i, t, h)) || (r = read_outputs(loop, i)))
+                    return r;
+            }
+        } else {
+            if (k > k0 || exchange)
+                for (int i = 0; i < loop->n; i++)
+                    if ((r = transfer(loop, i)))
+                        return r;
+            for (int i = 0; i < loop->n; i++)
+                if ((r = do_step(loop, i, t, h)))
+                    return r;
+            for (int i = 0; i < loop->n; i++)
+                if ((r = read_outputs(loop, i)))
+                    return r;
+        }
+        if (rows) {
+            double *row = rows + (size_t)(k - k0) * (size_t)loop->n_record;
+            for (int j = 0; j < loop->n_record; j++)
+                row[j] = loop->all[loop->record[j]];
+        }
+        *done = k - k0 + 1;
+        if (deadline > 0.0 && (k & 63) == 63 && now() > deadline)
+            return -1;
+    }
+    return 0;
+}
+
+/* The values read after the last step or at initialization (all, n = their number). */
+int loop_values(Loop *loop, double *out, int n)
+{
+    memcpy(out, loop->all, sizeof(double) * (size_t)n);
+    return 0;
+}
+
+int loop_terminate(Loop *loop)
+{
+    for (int i = 0; i < loop->n; i++)
+        if (loop->comp[i].c)
+            loop->comp[i].terminate(loop->comp[i].c);
+    return 0;
+}
+
+int loop_failed(Loop *loop) { return loop->failed; }
+const char *loop_message(Loop *loop, int i) { return loop->comp[i].message; }
+double loop_step_time(Loop *loop, int i) { return loop->comp[i].step_time; }
+double loop_clock(void) { return now(); }
+
+/* Rows (n x m, row-major) as CSV lines of %.17g (what reads back as the same double) into
+   buf: the length written, or -1 if size is too small (25 bytes a value are enough). */
+long loop_csv(const double *rows, long n, int m, char *buf, long size)
+{
+    long used = 0;
+    for (long i = 0; i < n; i++)
+        for (int j = 0; j < m; j++) {
+            int w;
+            if (size - used < 32)
+                return -1;
+            w = snprintf(buf + used, (size_t)(size - used), j + 1 < m ? "%.17g," : "%.17g\n", rows[i * m + j]);
+            used += w;
+        }
+    return used;
+}

@@ -1,0 +1,77 @@
+"""The master's inner loop in C (helifmu.loop) against the master on fmpy's wrappers: the same
+FMI calls in the same order must give the same results bit for bit, the same refused steps
+and the same errors; and a references table played instead of the References FMU must give
+what the FMU gives."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from helifmu import loop
+from helifmu.cli import UserError
+from helifmu.master import Master
+
+pytestmark = pytest.mark.skipif(not loop.available(), reason="the C loop cannot be built here")
+
+
+def _same(a, b):
+    assert a.stopped == b.stopped
+    np.testing.assert_array_equal(a.time, b.time)
+    assert list(a.values) == list(b.values)
+    for name in b.values:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert a.parameters == b.parameters
+
+
+@pytest.mark.parametrize("ssp", ["native/HelicopterLoop", "HelicopterLoop"])
+@pytest.mark.parametrize("ordering", ["gauss-seidel", "jacobi"])
+def test_the_compiled_loop_is_the_fmpy_loop_bit_for_bit(built, ssp, ordering):
+    stop = 60.0 if ssp.startswith("native") else 8.0
+    a = Master(built[ssp], ordering=ordering, engine="compiled").run(stop)
+    b = Master(built[ssp], ordering=ordering, engine="fmpy").run(stop)
+    assert a.engine == "compiled" and b.engine == "fmpy"
+    _same(a, b)
+
+
+def test_no_initial_exchange_and_output_interval(built):
+    kw = dict(ordering="jacobi", initial_exchange=False)
+    a = Master(built["native/HelicopterLoop"], engine="compiled", **kw).run(10.0, output_interval=0.07)
+    b = Master(built["native/HelicopterLoop"], engine="fmpy", **kw).run(10.0, output_interval=0.07)
+    _same(a, b)
+    assert a.time[-1] == pytest.approx(10.0) and a.time[1] == pytest.approx(0.07)
+
+
+def test_a_refused_step_and_a_refused_parameter_are_reported_alike(built):
+    singular = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}   # pitches through 90 deg at once
+    a = Master(built["native/HelicopterLoop"], values=singular, engine="compiled").run(5.0)
+    b = Master(built["native/HelicopterLoop"], values=singular, engine="fmpy").run(5.0)
+    assert a.stopped and "singularity" in a.stopped and a.time[-1] < 5.0
+    _same(a, b)
+    messages = []
+    for engine in ("compiled", "fmpy"):
+        with pytest.raises(UserError) as e:
+            Master(built["native/HelicopterLoop"], values={"Helicopter.m_F": -1.0}, engine=engine).run(1.0)
+        messages.append(str(e.value))
+    assert messages[0] == messages[1] and "m_F = -1.0: must be positive" in messages[0]
+
+
+@pytest.mark.parametrize("engine", ["compiled", "fmpy"])
+def test_a_references_table_plays_as_the_references_fmu(built, engine):
+    default = Master(built["native/HelicopterLoop"], engine="fmpy").run(60.0)
+    table = Master(built["native/HelicopterLoop"], references=REPO / "models" / "references.csv",
+                   engine=engine).run(60.0)
+    _same(table, default)
+    big = Master(built["native/HelicopterLoop"], references=REPO / "models" / "references_big.csv",
+                 engine=engine).run(60.0)
+    assert np.max(np.abs(big["References.q1_ref"] - default["References.q1_ref"])) > 1.0
+
+
+def test_the_engine_is_refused_where_it_cannot_run(built):
+    with pytest.raises(UserError, match="not with an FMI 3.0 FMU"):
+        Master(built["fmi3/HelicopterLoop"], engine="compiled").run(1.0)
+    with pytest.raises(UserError, match="real-time"):
+        Master(built["native/HelicopterLoop"], engine="compiled").run(1.0, real_time=True)
+    assert Master(built["fmi3/HelicopterLoop"]).run(1.0).engine == "fmpy"   # auto: fmpy there
+    with pytest.raises(UserError, match="engine 'fast'"):
+        Master(built["native/HelicopterLoop"], engine="fast")
