@@ -613,12 +613,14 @@ class Master:
                       parameters)
 
 
-def loop_of(comps, gauss_seidel: bool = True):
+def loop_of(comps, record=None):
     """A :class:`helifmu.loop.CompiledLoop` of *comps* (wired by :meth:`Master._wire`):
-    every output read after each step and recorded."""
+    every output read after each step, those named in *record* (``Component.variable``,
+    default: all) recorded."""
     from .loop import CompiledLoop
 
     offsets = np.cumsum([0] + [len(c.output_vrs) for c in comps])
+    names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
     inputs = []
     for c in comps:
         sources = [int(offsets[src]) + i for src, outs in c.sources for i in outs]
@@ -626,7 +628,8 @@ def loop_of(comps, gauss_seidel: bool = True):
     specs = [{"name": c.name, "table": c.table} if c.table is not None else
              {"name": c.name, "binary": c.binary(), "guid": c.md.guid, "resources": Path(c.dir, "resources").as_uri()}
              for c in comps]
-    return CompiledLoop(specs, [c.output_vrs for c in comps], inputs, list(range(int(offsets[-1]))))
+    indices = list(range(len(names))) if record is None else [names.index(n) for n in record]
+    return CompiledLoop(specs, [c.output_vrs for c in comps], inputs, indices)
 
 
 class _Pacer:

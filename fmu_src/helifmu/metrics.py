@@ -72,3 +72,71 @@ def table(metrics: list[dict]) -> str:
         rows.append(f"| {m['time']:g} s | {m['state']} | {m['from'] * k:g} → {m['to'] * k:g} {unit} | {rise} "
                     f"| {settle} | {over:.2f} {small} |")
     return "\n".join(rows)
+
+
+#: The steady state of a step: its last seconds before the next change of a reference.
+STEADY = 2.0
+#: The commands and the Controller parameters that limit them: (command, upper, lower or None
+#: for minus the upper).
+LIMITS = (("f_MR3", "f_MR3_max", 0.0), ("t_MR1", "t_MR_max", None), ("t_MR2", "t_MR_max", None),
+          ("t_MR3", "t_MR_max", None), ("f_TR2", "f_TR2_max", None))
+
+
+def tilt(values) -> np.ndarray:
+    """The angle of f3 from n3 (rad): cos tilt = f3 . n3 = cos q4 cos q5 for body-123 angles."""
+    return np.arccos(np.clip(np.cos(values["Helicopter.q4"]) * np.cos(values["Helicopter.q5"]), -1.0, 1.0))
+
+
+def run_metrics(time, values: dict, parameters: dict) -> dict:
+    """The numbers of one run, flat, in SI units (NaN where there is none):
+
+    - per reference step ``<state>@<t>s.rise``, ``.settling``, ``.overshoot``
+      (:func:`step_metrics`);
+    - ``rise.max``, ``settling.max`` (NaN if a step did not settle), ``unsettled``
+      (the steps that did not), ``overshoot.max`` (positions, m), ``overshoot_yaw.max`` (rad);
+    - ``error_after_settling.max`` (m) and ``yaw_error_after_settling.max`` (rad): the
+      largest error of a settled step in steady state: over the last :data:`STEADY` seconds
+      before the next change of a reference (or the end), from its settling on;
+    - ``tilt.max`` (rad); ``saturation.<command>`` (s): the time each command spent at a
+      limit of the Controller (*parameters*: ``Controller.f_MR3_max`` ...).
+    """
+    time = np.asarray(time)
+    steps = step_metrics(time, values)
+    out: dict[str, float] = {}
+    nan = float("nan")
+    for m in steps:
+        key = f"{m['state']}@{m['time']:g}s"
+        out[f"{key}.rise"] = nan if m["rise"] is None else m["rise"]
+        out[f"{key}.settling"] = nan if m["settling"] is None else m["settling"]
+        out[f"{key}.overshoot"] = m["overshoot"]
+    unsettled = [m for m in steps if m["settling"] is None]
+    out["rise.max"] = max((m["rise"] for m in steps if m["rise"] is not None), default=nan)
+    out["settling.max"] = nan if unsettled or not steps else max(m["settling"] for m in steps)
+    out["unsettled"] = float(len(unsettled))
+    out["overshoot.max"] = max((m["overshoot"] for m in steps if m["unit"] == "m"), default=nan)
+    out["overshoot_yaw.max"] = max((m["overshoot"] for m in steps if m["unit"] == "rad"), default=nan)
+    changes = sorted({m["time"] for m in steps})
+    after = {"m": [], "rad": []}
+    for m in steps:
+        if m["settling"] is None:
+            continue
+        end = next((t for t in changes if t > m["time"]), time[-1] + 1e-9)
+        window = (time >= max(m["time"] + m["settling"], end - STEADY)) & (time < end)
+        err = np.asarray(values[f"Helicopter.{m['state']}"])[window] - m["to"]
+        if m["unit"] == "rad":
+            err = _wrap(err)
+        if err.size:
+            after[m["unit"]].append(float(np.max(np.abs(err))))
+    out["error_after_settling.max"] = max(after["m"], default=nan)
+    out["yaw_error_after_settling.max"] = max(after["rad"], default=nan)
+    out["tilt.max"] = float(np.max(tilt(values))) if "Helicopter.q4" in values else nan
+    h = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    for command, upper, lower in LIMITS:
+        x, top = values.get(f"Controller.{command}"), parameters.get(f"Controller.{upper}")
+        if x is None or top is None:
+            continue
+        bottom = -top if lower is None else lower
+        tol = 1e-9 * max(1.0, abs(top))
+        at = (np.asarray(x)[1:] >= top - tol) | (np.asarray(x)[1:] <= bottom + tol)   # the steps' commands
+        out[f"saturation.{command}"] = float(np.count_nonzero(at)) * h
+    return out

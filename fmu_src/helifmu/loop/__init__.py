@@ -136,9 +136,7 @@ class CompiledLoop:
         self.names = [c["name"] for c in components]
         for i, c in enumerate(components):
             if "table" in c:
-                times, rows = np.asarray(c["table"][0], float), np.ascontiguousarray(c["table"][1], float)
-                lib.loop_table(self.handle, i, len(times), rows.shape[1], _array(c_double, times),
-                               _array(c_double, rows.ravel()))
+                self.table(i, *c["table"])
         offsets = np.cumsum([0] + [len(r) for r in reads])
         in_offsets = np.cumsum([0] + [len(x) for x in inputs])
         self.n_values = int(offsets[-1])
@@ -146,6 +144,12 @@ class CompiledLoop:
         lib.loop_wire(self.handle, _array(c_int, offsets), _array(c_uint, [v for r in reads for v in r]),
                       _array(c_int, in_offsets), _array(c_uint, [vr for x in inputs for vr, _ in x]),
                       _array(c_int, [j for x in inputs for _, j in x]), len(record), _array(c_int, record))
+
+    def table(self, i: int, times, rows):
+        """Component *i* plays these rows (by output value reference) from now on."""
+        times, rows = np.asarray(times, float), np.ascontiguousarray(rows, float)
+        self.lib.loop_table(self.handle, i, len(times), rows.shape[1], _array(c_double, times),
+                            _array(c_double, rows.ravel()))
 
     def _check(self, status):
         if status:
@@ -183,6 +187,8 @@ class CompiledLoop:
         status = self.lib.loop_run(self.handle, start, h, k0, n_steps, int(gauss_seidel), int(exchange), deadline,
                                    buf, ctypes.byref(done))
         self.done = done.value
+        if status == -1:
+            raise LoopError(-1, -1, "the run took longer than its deadline")
         self._check(status)
         return done.value
 

@@ -157,6 +157,7 @@ void loop_free(Loop *loop)
 int loop_table(Loop *loop, int i, int n_rows, int n_columns, const double *times, const double *rows)
 {
     Component *k = &loop->comp[i];
+    free(k->times); free(k->rows); free(k->shown);   /* a table given again replaces the last */
     k->n_rows = n_rows;
     k->n_columns = n_columns;
     k->times = (double *)malloc(sizeof(double) * (size_t)n_rows);

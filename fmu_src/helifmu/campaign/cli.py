@@ -1,0 +1,240 @@
+"""``helifmu-campaign SPEC.toml``: Monte Carlo runs, parameter sweeps and scenario batteries
+of an SSP system on Dask (``--help`` for the options).
+
+The client reads and checks the spec, cuts the runs into chunks and submits them to a Dask
+cluster: by default a local one, one worker process per core (``--workers``); with
+``--scheduler tcp://HOST:8786`` an existing one, unchanged. Each chunk is
+:func:`helifmu.campaign.worker.run_chunk` on a worker; its rows are written as it finishes
+(:class:`helifmu.campaign.results.Journal`), with a progress line of runs done, rate and time
+left. At the end: the results file, sorted by run; a summary (quantiles of the metrics, the
+failed runs) printed and saved beside it (``.summary.md``); a figure (``.png``).
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+import sys
+import tempfile
+import time as _time
+import zipfile
+from pathlib import Path
+
+from ..cli import UserError
+from .results import Journal, figure, summary
+from .spec import Spec, read_spec
+
+
+def check(spec: Spec) -> dict:
+    """The spec against its SSP (parameter set, variables that exist and can be set,
+    references files); the settings that the workers get."""
+    from ..fmi.hooks import read_references
+    from ..master import Master, _Component
+
+    master = Master(spec.ssp, spec.step_size, spec.ordering, spec.parameter_set, tolerance=spec.tolerance)
+    if not spec.stop_time > master.system.start_time:
+        raise UserError(f"stop_time = {spec.stop_time!r}: must be after the system's start time "
+                        f"{master.system.start_time!r}")
+    with tempfile.TemporaryDirectory(prefix="helifmu_campaign_check_") as tmp:
+        with zipfile.ZipFile(spec.ssp) as z:
+            z.extractall(Path(tmp) / "ssp")
+        comps = [_Component(n, Path(tmp) / "ssp" / src, Path(tmp) / "fmus") for n, src in master.system.components.items()]
+        master.parameters = {v.name: v.args[0] for v in spec.vary}
+        try:
+            master.parameter_calls(comps)
+        except UserError as e:
+            raise UserError(f"vary.{e}") from None
+        if spec.references and not any(c.name == "References" for c in comps):
+            raise UserError("references: the system has no component References to play them")
+    texts = []
+    for path in spec.references:
+        try:
+            read_references(path)
+        except ValueError as e:
+            raise UserError(f"references: {e}") from None
+        texts.append((str(path), path.read_text()))
+    return {"start_time": master.system.start_time, "step_size": spec.step_size, "ordering": spec.ordering,
+            "parameter_set": spec.parameter_set,
+            "tolerance": spec.tolerance, "stop_time": spec.stop_time, "timeout": spec.timeout, "references": texts}
+
+
+def _reference_names(spec: Spec) -> list[str]:
+    """How the ``reference`` column names each references file: as the spec writes it."""
+    import tomllib
+
+    return list(tomllib.loads(spec.path.read_text()).get("references", []))
+
+
+def chunks(runs: list, n_workers: int, per_run_s: float) -> list[list]:
+    """The runs cut into chunks of about a quarter of a second (and at least eight chunks per
+    worker while there are enough runs), runs of one reference together."""
+    size = max(1, min(int(0.25 / per_run_s), math.ceil(len(runs) / (8 * max(1, n_workers)))))
+    by_ref: dict = {}
+    for run in runs:
+        by_ref.setdefault(run[1], []).append(run)
+    return [group[i:i + size] for group in by_ref.values() for i in range(0, len(group), size)]
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled, self.done, self.t0 = total, enabled, 0, _time.perf_counter()
+
+    def update(self, n: int):
+        self.done += n
+        if not self.enabled:
+            return
+        elapsed = _time.perf_counter() - self.t0
+        rate = self.done / max(elapsed, 1e-9)
+        left = (self.total - self.done) / rate if rate > 0 else float("inf")
+        sys.stderr.write(f"\rcampaign: {self.done}/{self.total} runs ({100 * self.done / max(1, self.total):.1f}%), "
+                         f"{rate:.1f} runs/s, {left:.0f} s left   ")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="15s"), None
+        except OSError as e:
+            raise UserError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler: str | None = None,
+                 resume: bool = False, progress: bool = True) -> tuple[list[dict], dict, float]:
+    """Run the campaign of *spec* into *output*: its rows (sorted by run), the envelopes of
+    the runs by reference name (see :func:`helifmu.campaign.worker.run_chunk`) and the
+    system's start time."""
+    from dask.distributed import as_completed
+
+    from .worker import run_chunk
+
+    settings = check(spec)
+    names = _reference_names(spec)
+    journal = Journal(output, resume)
+    done = journal.done()
+    todo = [(k, r, spec.sample(k)) for k, r in spec.runs() if (k, names[r] if r >= 0 else "") not in done]
+    skipped = len(spec.runs()) - len(todo)
+    if skipped:
+        print(f"helifmu-campaign: {skipped} runs done already, {len(todo)} to go", file=sys.stderr)
+    bar = _Progress(len(todo), progress)
+    if todo:
+        client, cluster = _client(workers, scheduler)
+        try:
+            n_workers = max(1, len(client.nthreads()))
+            ssp = client.scatter(spec.ssp.read_bytes(), broadcast=True, hash=False)
+            pending = chunks(todo, n_workers, 0.01)
+            window = 4 * n_workers
+            futures = {}
+
+            def submit():
+                while pending and len(futures) < window:
+                    chunk = pending.pop(0)
+                    futures[client.submit(run_chunk, ssp, settings, chunk, pure=False)] = chunk
+
+            submit()
+            queue = as_completed(list(futures))
+            for future in queue:
+                chunk = futures.pop(future)
+                try:
+                    rows, envelopes = future.result()
+                except Exception as e:   # the task itself failed (a worker died): its runs are rows
+                    rows = [{"sample": k, "reference": r, **values, "status": "crashed",
+                             "message": f"{type(e).__name__}: {e}"} for k, r, values in chunk]
+                    envelopes = {}
+                for row in rows:
+                    r = row.pop("reference")
+                    if names:
+                        row["reference"] = names[r]
+                journal.write(_ordered(rows, spec, bool(names)), {names[r] if r >= 0 else "": e
+                                                                  for r, e in envelopes.items()})
+                bar.update(len(rows))
+                before = set(futures)
+                submit()
+                for f in set(futures) - before:
+                    queue.add(f)
+        finally:
+            bar.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    rows, envelopes = journal.finish()
+    return rows, envelopes, settings["start_time"]
+
+
+def _ordered(rows: list[dict], spec: Spec, with_reference: bool) -> list[dict]:
+    first = ["sample", *(["reference"] if with_reference else []), *(v.name for v in spec.vary), "status", "message"]
+    return [{**{k: row.get(k) for k in first}, **{k: v for k, v in row.items() if k not in first}} for row in rows]
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="helifmu-campaign", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Run a campaign of closed-loop simulations of an SSP system (Monte Carlo draws, parameter "
+                    "grids, a battery of references files) on Dask: a local cluster of worker processes, or an "
+                    "existing cluster. One row per run, written as the runs finish, with the run's inputs, "
+                    "status and metrics (rise, settling, overshoot per reference step; errors after settling; "
+                    "tilt; time in saturation); at the end a summary and a figure beside the results. A bad "
+                    "spec is one line and exit status 2.")
+    ap.add_argument("spec", type=Path, help="the campaign, TOML: ssp, stop_time, step_size, ordering, samples, "
+                                            "seed, references, parameter_set, timeout, [vary]")
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="an existing Dask scheduler (tcp://HOST:8786) instead of a local cluster")
+    ap.add_argument("-o", "--output", type=Path,
+                    help="results, .parquet or .csv (default: runs.parquet beside the spec)")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the runs already in the output (or its .parts folder) and run only the others")
+    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    ap.add_argument("--no-plot", action="store_true", help="write no figure")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    return ap
+
+
+def _main(argv) -> int:
+    args = _parser().parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers {args.workers}: must be at least 1")
+    spec = read_spec(args.spec)
+    output = args.output or spec.path.resolve().parent / "runs.parquet"
+    t0 = _time.perf_counter()
+    try:
+        rows, envelopes, start = run_campaign(spec, output, args.workers, args.scheduler, args.resume,
+                                              not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"helifmu-campaign: interrupted; the runs done are in {output}.parts (--resume goes on)",
+              file=sys.stderr)
+        return 130
+    wall = _time.perf_counter() - t0
+    text = summary(rows)
+    summary_path = output.with_suffix(".summary.md")
+    summary_path.write_text(f"# {spec.path.name}\n\n{text}\n")
+    print(text)
+    lines = [f"results: {output} ({len(rows)} runs, {wall:.1f} s, {len(rows) / max(wall, 1e-9):.1f} runs/s)",
+             f"summary: {summary_path}"]
+    if not args.no_plot and rows:
+        from .worker import envelope_grid
+
+        h = spec.step_size
+        grid = start + envelope_grid(start, h, int(round((spec.stop_time - start) / h))) * h
+        png = figure(rows, [v.name for v in spec.vary], envelopes, grid, output.with_suffix(".png"),
+                     f"{spec.path.name}: {len(rows)} runs")
+        lines.append(f"figure:  {png}")
+    print("\n".join(lines))
+    return 0
+
+
+def main(argv=None) -> int:
+    from ..cli import run
+    return run("helifmu-campaign", _main, argv)

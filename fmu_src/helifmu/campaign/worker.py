@@ -1,0 +1,182 @@
+"""What a Dask worker runs: :func:`run_chunk`, a list of runs of one campaign, each a row.
+
+The arguments are plain data (the SSP's bytes, the settings, the runs' values): nothing that
+cannot be pickled crosses the network. Each worker process extracts the SSP once and keeps
+its FMUs instantiated in a :class:`Session` for every chunk of the same campaign: a run is
+fmi2Reset, the parameters, initialization and the steps, in the master's compiled loop
+(:mod:`helifmu.loop`; through fmpy where it cannot be built). A run that fails is a row with
+its status and message: ``discard`` (an FMU refused a step: the run ended there),
+``error`` (an FMU refused a call, say a parameter), ``timeout``, or ``exception``.
+"""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import tempfile
+import time as _time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..cli import UserError
+from ..master import Master, _Component, loop_of, read_table
+from ..metrics import LIMITS, TRACKED, run_metrics
+
+#: What a run records for its metrics and the envelope.
+RECORDED = (*(f"Helicopter.{s}" for s in ("q1", "q2", "q3", "q4", "q5", "q6")),
+            *(f"References.{r}" for r, *_ in TRACKED), *(f"Controller.{c}" for c, *_ in LIMITS))
+#: The states whose envelope over the runs the summary draws, and its time step (s).
+ENVELOPE = ("q1", "q2", "q3", "q6")
+ENVELOPE_STEP = 0.1
+_SESSIONS: dict = {}
+
+
+def envelope_grid(start: float, h: float, n_steps: int) -> np.ndarray:
+    """The indices of the recorded rows (0: initialization) on the envelope's time grid."""
+    stride = max(1, int(round(ENVELOPE_STEP / h)))
+    return np.arange(0, n_steps + 1, stride)
+
+
+class Session:
+    """One campaign's FMUs in one worker process, reused from run to run."""
+
+    def __init__(self, ssp_bytes: bytes, settings: dict):
+        self.dir = Path(tempfile.mkdtemp(prefix="helifmu_campaign_"))
+        self.ssp = self.dir / "system.ssp"
+        self.ssp.write_bytes(ssp_bytes)
+        self.settings = settings
+        self.references = []
+        for i, (name, text) in enumerate(settings["references"]):
+            path = self.dir / f"references_{i}_{Path(name).name}"
+            path.write_text(text)
+            self.references.append(path)
+        self.master = Master(self.ssp, settings["step_size"], settings["ordering"], settings["parameter_set"],
+                             tolerance=settings["tolerance"])
+        self.base = dict(self.master.parameters)
+        with zipfile.ZipFile(self.ssp) as z:
+            z.extractall(self.dir / "ssp")
+        self.comps = [_Component(n, self.dir / "ssp" / src, self.dir / "fmus")
+                      for n, src in self.master.system.components.items()]
+        names = [f"{c.name}.{o}" for c in self.comps for o in c.outputs]
+        self.recorded = [n for n in RECORDED if n in names]
+        self.player = next((i for i, c in enumerate(self.comps) if c.name == "References"), None)
+        self.tables = [read_table(p, self.comps[self.player].md) for p in self.references] \
+            if self.references and self.player is not None else []
+        if self.tables:
+            self.comps[self.player].table = self.tables[0]
+        self.engine = self.master.engine_for(self.comps)
+        self.loop = None
+        if self.engine == "compiled":
+            self.master._wire(self.comps)
+            self.loop = loop_of(self.comps, self.recorded)
+        self.used = False
+        self.controller = next((i for i, c in enumerate(self.comps) if c.name == "Controller"), None)
+
+    def close(self):
+        if self.loop is not None:
+            self.loop.free()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def limits(self) -> dict:
+        """The Controller's limits of the commands, after initialization."""
+        if self.controller is None:
+            return {}
+        c = self.comps[self.controller]
+        names = sorted({u for _, u, _ in LIMITS if u in c.vr})
+        return {f"Controller.{n}": v for n, v in zip(names, self.loop.get(self.controller, [c.vr[n] for n in names]))}
+
+    def run(self, values: dict, reference: int) -> tuple[str, str, np.ndarray, np.ndarray, dict]:
+        """One run: (status, message, time, recorded rows, parameters for the metrics)."""
+        s = self.settings
+        start, h = self.master.system.start_time, s["step_size"]
+        n_steps = int(round((s["stop_time"] - start) / h))
+        if self.loop is None:   # through fmpy: the master as it is
+            return self._run_fmpy(values, reference, start, h, n_steps)
+        from ..loop import LoopError
+
+        loop = self.loop
+        if self.tables:
+            loop.table(self.player, *self.tables[reference])
+        rows = np.empty((n_steps + 1, len(self.recorded)))
+        done, status, message, limits = 0, "ok", "", {}
+        try:
+            loop.setup(start, s["tolerance"], reset=self.used)
+            self.used = True
+            self.master.parameters = {**self.base, **values}
+            for i, vr, value in self.master.parameter_calls(self.comps):
+                loop.set(i, [vr], [value])
+            loop.initialize(s["ordering"] == "gauss-seidel")
+            limits = self.limits()
+            everything = loop.values()
+            names = [f"{c.name}.{o}" for c in self.comps for o in c.outputs]
+            rows[0] = [everything[names.index(n)] for n in self.recorded]
+            try:
+                done = loop.run(start, h, 0, n_steps, s["ordering"] == "gauss-seidel", True,
+                                deadline=loop.clock() + s["timeout"], rows=rows[1:])
+            finally:
+                done = loop.done
+                loop.terminate()
+        except LoopError as e:
+            who = self.comps[e.component].name + ": " if e.component >= 0 else ""
+            status = {2: "discard", 3: "error", -1: "timeout"}.get(e.status, "error")
+            message = who + (e.message or "a call failed")
+            if status == "error":
+                done = -1   # nothing recorded
+        except UserError as e:
+            status, message, done = "error", str(e), -1
+        time = start + h * np.arange(done + 1) if done >= 0 else np.zeros(0)
+        return status, message, time, rows[:done + 1] if done >= 0 else rows[:0], limits
+
+    def _run_fmpy(self, values, reference, start, h, n_steps):
+        master = Master(self.ssp, h, self.settings["ordering"], self.settings["parameter_set"],
+                        {**self.base, **values}, self.settings["tolerance"],
+                        references=self.references[reference] if self.references else None, engine="fmpy")
+        try:
+            result = master.run(self.settings["stop_time"])
+        except UserError as e:
+            return "error", str(e), np.zeros(0), np.zeros((0, len(self.recorded))), {}
+        rows = np.column_stack([result[n] for n in self.recorded])
+        limits = {k: v for k, v in (result.parameters or {}).items() if k.startswith("Controller.")}
+        return ("discard" if result.stopped else "ok"), result.stopped or "", result.time, rows, limits
+
+
+def session(ssp_bytes: bytes, settings: dict) -> Session:
+    """This process's Session of the campaign (made at its first chunk)."""
+    key = (hashlib.sha256(ssp_bytes).hexdigest(), repr(sorted(settings.items())))
+    if key not in _SESSIONS:
+        for old in _SESSIONS.values():   # one campaign at a time per worker
+            old.close()
+        _SESSIONS.clear()
+        _SESSIONS[key] = Session(ssp_bytes, settings)
+    return _SESSIONS[key]
+
+
+def run_chunk(ssp_bytes: bytes, settings: dict, runs: list) -> tuple[list[dict], dict]:
+    """Rows of the runs ``(sample, reference, {variable: value})``, and per reference the
+    envelope (min, max over the runs that finished) of the recorded states on the
+    envelope grid: ``{reference: (min, max, n)}``."""
+    ses = session(ssp_bytes, settings)
+    rows, envelopes = [], {}
+    start, h = ses.master.system.start_time, settings["step_size"]
+    n_steps = int(round((settings["stop_time"] - start) / h))
+    grid = envelope_grid(start, h, n_steps)
+    # the envelope's rows: the states, then their references
+    wanted = [f"Helicopter.{s}" for s in ENVELOPE] + [f"References.{s}_ref" for s in ENVELOPE]
+    env_columns = [ses.recorded.index(n) for n in wanted] if all(n in ses.recorded for n in wanted) else []
+    for sample, reference, values in runs:
+        t0 = _time.perf_counter()
+        try:
+            status, message, time, recorded, limits = ses.run(values, reference)
+            metrics = run_metrics(time, dict(zip(ses.recorded, recorded.T)), limits) if len(time) > 1 else {}
+        except Exception as e:   # anything else is this run's failure, not the campaign's
+            status, message, time, recorded, metrics = "exception", f"{type(e).__name__}: {e}", np.zeros(0), None, {}
+        row = {"sample": sample, "reference": reference, **values, "status": status, "message": message,
+               "end_time": float(time[-1]) if len(time) else float("nan"), **metrics,
+               "wall_time": _time.perf_counter() - t0}
+        rows.append(row)
+        if status == "ok" and env_columns:
+            x = recorded[grid][:, env_columns].T
+            lo, hi, n = envelopes.get(reference, (x, x, 0))
+            envelopes[reference] = (np.minimum(lo, x), np.maximum(hi, x), n + 1)
+    return rows, envelopes
