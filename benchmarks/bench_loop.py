@@ -1,7 +1,8 @@
 """Benchmark: wall time of the 60 s closed loop (Controller, Helicopter, References FMUs at
 a 0.01 s communication step) as a real-time factor: the Python, the native FMI 2.0 and the
-native FMI 3.0 loops through the project's master, and the native loops in ecospy's
-``ecos simulate`` (C++, no Python).
+native FMI 3.0 loops through the project's master (its inner loop in C, and on fmpy), and
+the native loops in ecospy's ``ecos simulate`` (C++, no Python). The results are kept in
+memory (writing every output at every step as CSV adds about 45 ms).
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
@@ -51,29 +52,31 @@ def main(argv=None) -> int:
         ap.error(f"{args.ssp} not found: run python build_fmu.py first")
     print(f"60 s closed loop, 6000 steps of 0.01 s, median of {args.repeat}; "
           f"{platform.machine()}, Python {platform.python_version()}\n")
-    print("| FMUs | master, ordering | wall time | per step | real-time factor |")
+    print("| FMUs | master, engine, ordering | wall time | per step | real-time factor |")
     print("|---|---|---:|---:|---:|")
     native = args.ssp.parent / "native" / args.ssp.name
     fmi3 = args.ssp.parent / "fmi3" / args.ssp.name
     for kind, ssp in (("Python", args.ssp), ("native C99", native), ("native C99, FMI 3.0", fmi3)):
         if not ssp.exists():
             continue
-        for ordering in ORDERINGS:
-            master = Master(ssp, ordering=ordering)
-            wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
-            print(f"| {kind} | helifmu-loop, {ordering} | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
-                  f"| {60.0 / wall:.0f}x |")
+        engines = ("fmpy",) if "3.0" in kind else ("compiled", "fmpy")
+        for engine in engines:
+            for ordering in ORDERINGS:
+                master = Master(ssp, ordering=ordering, engine=engine)
+                wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
+                print(f"| {kind} | helifmu-loop, {engine}, {ordering} | {wall * 1e3:.1f} ms "
+                      f"| {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
     if native.exists():   # the Helicopter through Model Exchange: CVode over each step
         master = Master(native, model_exchange=("Helicopter",))
         wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
-        print(f"| native C99, Helicopter as Model Exchange | helifmu-loop, gauss-seidel | {wall:.3f} s "
-              f"| {wall / 6000 * 1e6:.0f} µs | {60.0 / wall:.0f}x |")
+        print(f"| native C99, Helicopter as Model Exchange | helifmu-loop, fmpy, gauss-seidel | {wall * 1e3:.1f} ms "
+              f"| {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
     for kind, ssp in (("native C99", native), ("native C99, FMI 3.0", fmi3)):
         wall = ecos_wall(ssp, args.repeat) if ssp.exists() else None
         if wall:
-            print(f"| {kind} | ecos simulate, jacobi | {wall:.3f} s | {wall / 6000 * 1e6:.0f} µs "
+            print(f"| {kind} | ecos simulate, jacobi | {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs "
                   f"| {60.0 / wall:.0f}x |")
-    print("\ngoal: at least 100x real time")
+    print("\ngoals: at least 100x real time; the native loop, compiled, at least 3000x (20 ms)")
     return 0
 
 

@@ -79,8 +79,11 @@ def test_build_names_the_users_references_file_and_line(tmp_path, content, words
 
 @pytest.mark.parametrize("cmd,words", [
     ([LOOP], ["SSP", "--ordering", "gauss-seidel", "jacobi", "--no-progress", "default: 0.01",
-              "current folder", ".mat", "--output-interval"]),
-    ([*BUILD], ["native", "SSP", "time,q1_ref,q2_ref,q3_ref,q6_ref", "the first at time 0", "default:"]),
+              "current folder", ".mat", "--output-interval", "--engine", "--references"]),
+    ([str(BIN / "helifmu-campaign")], ["TOML", "--scheduler", "--workers", "--resume", ".parquet or .csv",
+                                       "current folder", "one line and exit status 2"]),
+    ([*BUILD], ["native", "FMI 3.0", "OUT/fmi3/<model>.fmu", "SSP", "time,q1_ref,q2_ref,q3_ref,q6_ref",
+                "the first at time 0", "default:"]),
     ([LIN], ["C (12 x 12", "current folder", "ss(A, B, C, D", "default: linearization.json"]),
     ([sys.executable, "-m", "helifmu.fmi.docs"], ["Markdown", "Controller"]),
 ])

@@ -193,7 +193,9 @@ def _parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="an existing Dask scheduler (tcp://HOST:8786) instead of a local cluster")
     ap.add_argument("-o", "--output", type=Path,
-                    help="results, .parquet or .csv (default: runs.parquet beside the spec)")
+                    help="results, .parquet or .csv by the suffix (default: ./<spec name>.parquet in the current "
+                         "folder); the summary (.summary.md), the figure (.png) and the envelope (.envelope.npz) "
+                         "go beside it; without --resume an earlier campaign's there are replaced")
     ap.add_argument("--resume", action="store_true",
                     help="keep the runs already in the output (or its .parts folder) and run only the others")
     ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
@@ -207,7 +209,7 @@ def _main(argv) -> int:
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: must be at least 1")
     spec = read_spec(args.spec)
-    output = args.output or spec.path.resolve().parent / "runs.parquet"
+    output = args.output or Path.cwd() / f"{spec.path.stem}.parquet"
     t0 = _time.perf_counter()
     try:
         rows, envelopes, start = run_campaign(spec, output, args.workers, args.scheduler, args.resume,

@@ -202,7 +202,12 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
     # the metrics that vary over the runs (a constant one is said in its panel's place)
     metrics = [(n, u, k) for n, u, k in SUMMARY if n != "wall_time" and np.isfinite(column(n)).any()]
     varying = [(n, u, k) for n, u, k in metrics if np.ptp(column(n)[np.isfinite(column(n))]) > 0]
-    scatter = [m for m in varying if m[0] in SCATTER][:4] if varied else []
+    scatter = sorted((m for m in varying if m[0] in SCATTER), key=lambda m: SCATTER.index(m[0]))[:4] \
+        if varied else []
+    groups = sorted({r.get("reference") or "" for r in ok})   # a colour per references file
+
+    def label(name):
+        return Path(name).name if name else "References"
     varied = varied[:6]
     n_cols = max(4, len(varied))
     hist_rows = -(-len(varying) // n_cols)
@@ -223,25 +228,32 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"{state} [{'deg' if angle else 'm'}] (reference dashed)")
         ax.legend(fontsize=7)
+    which = np.array([r.get("reference") or "" for r in ok])
     for i, (name, unit, k) in enumerate(varying):
         ax = axes[1 + i // n_cols][i % n_cols]
         x = column(name) * k
         ax.set_visible(True)
-        ax.hist(x[np.isfinite(x)], bins=30, color="C0")
+        bins = np.histogram_bin_edges(x[np.isfinite(x)], bins=30)
+        for n, g in enumerate(groups):
+            y = x[(which == g) & np.isfinite(x)]
+            ax.hist(y, bins=bins, color=f"C{n}", alpha=0.6 if len(groups) > 1 else 1.0, label=label(g))
         ax.set_xlabel(f"{name} [{unit}]" if unit else name)
         ax.set_ylabel("runs")
-    constant = [n for n, _, _ in metrics if (n, ) not in [(m[0],) for m in varying]]
-    if constant:
-        axes[0][-1].set_title("constant: " + ", ".join(constant), fontsize=7, loc="right")
     for i, (name, unit, k) in enumerate(scatter):
         for j, var in enumerate(varied):
             ax = axes[1 + hist_rows + i][j]
             ax.set_visible(True)
-            ax.plot(column(var), column(name) * k, ".", ms=3)
+            for n, g in enumerate(groups):
+                pick = which == g
+                ax.plot(column(var)[pick], column(name)[pick] * k, ".", ms=3, color=f"C{n}", label=label(g))
             ax.set_xlabel(var)
             ax.set_ylabel(f"{name} [{unit}]" if unit else name)
+    constant = [n for n, _, _ in metrics if n not in {m[0] for m in varying}]
+    if constant:
+        title += "\nthe same in every run: " + ", ".join(f"{n} = {column(n)[np.isfinite(column(n))][0]:g}"
+                                                      for n in constant)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(path, dpi=70)
     plt.close(fig)
     return Path(path)

@@ -121,6 +121,9 @@ class Session:
             who = self.comps[e.component].name + ": " if e.component >= 0 else ""
             status = {2: "discard", 3: "error", -1: "timeout"}.get(e.status, "error")
             message = who + (e.message or "a call failed")
+            if status == "timeout":
+                message = (f"timeout = {s['timeout']:g} s of wall time reached at t = "
+                           f"{start + h * loop.done:g} s of {s['stop_time']:g} s")
             if status == "error":
                 done = -1   # nothing recorded
         except UserError as e:
