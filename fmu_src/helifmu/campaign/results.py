@@ -31,8 +31,6 @@ SUMMARY = (("rise.max", "s", 1.0), ("settling.max", "s", 1.0), ("unsettled", "",
            ("saturation.t_MR2", "s", 1.0), ("saturation.t_MR3", "s", 1.0), ("saturation.f_TR2", "s", 1.0),
            ("wall_time", "ms", 1e3))
 QUANTILES = (0.0, 0.05, 0.5, 0.95, 1.0)
-#: The metrics the figure draws against each varied variable.
-SCATTER = ("settling.max", "overshoot.max", "tilt.max", "error_after_settling.max", "rise.max")
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -202,8 +200,7 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
     # the metrics that vary over the runs (a constant one is said in its panel's place)
     metrics = [(n, u, k) for n, u, k in SUMMARY if n != "wall_time" and np.isfinite(column(n)).any()]
     varying = [(n, u, k) for n, u, k in metrics if np.ptp(column(n)[np.isfinite(column(n))]) > 0]
-    scatter = sorted((m for m in varying if m[0] in SCATTER), key=lambda m: SCATTER.index(m[0]))[:4] \
-        if varied else []
+    scatter = varying if varied else []
     groups = sorted({r.get("reference") or "" for r in ok})   # a colour per references file
 
     def label(name):
@@ -212,7 +209,7 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
     n_cols = max(4, len(varied))
     hist_rows = -(-len(varying) // n_cols)
     n_rows = 1 + hist_rows + len(scatter)
-    fig, axes = plt.subplots(n_rows, n_cols, figsize=(3.6 * n_cols, 2.8 * n_rows), squeeze=False)
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=(3.6 * n_cols, 2.4 * n_rows), squeeze=False)
     for ax in axes.ravel():
         ax.set_visible(False)
     for j, state in enumerate(ENVELOPE):   # first row: the envelopes
