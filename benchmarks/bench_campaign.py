@@ -52,11 +52,11 @@ def main(argv=None) -> int:
             path = Path(tmp) / "spec.toml"
             path.write_text(SPEC.format(ssp=ssp, n=n))
             t0 = time.perf_counter()
-            rows, _, _ = run_campaign(read_spec(path), Path(tmp) / "runs.parquet", workers=args.workers,
-                                      progress=False)
+            table, _, _ = run_campaign(read_spec(path), Path(tmp) / "runs.parquet", workers=args.workers,
+                                       progress=False)
             wall = time.perf_counter() - t0
-        ok = sum(r["status"] == "ok" for r in rows)
-        print(f"| {kind} | {len(rows)} ({ok} ok) | {wall:.2f} s | {len(rows) / wall:.1f} | {goal} |")
+        ok = table.column("status").to_pylist().count("ok")
+        print(f"| {kind} | {table.num_rows} ({ok} ok) | {wall:.2f} s | {table.num_rows / wall:.1f} | {goal} |")
     return 0
 
 

@@ -76,8 +76,8 @@ def local(built, tmp_path_factory):
     """The small campaign on a local cluster of two workers."""
     folder = tmp_path_factory.mktemp("local")
     spec = read_spec(_spec(folder, SMALL.format(ssp=built["native/HelicopterLoop"])))
-    rows, envelopes, _ = run_campaign(spec, folder / "runs.parquet", workers=2, progress=False)
-    return spec, rows, envelopes, folder
+    table, envelopes, _ = run_campaign(spec, folder / "runs.parquet", workers=2, progress=False)
+    return spec, table.to_pylist(), envelopes, folder
 
 
 def test_a_local_campaign_writes_a_row_per_run(local):
@@ -123,7 +123,7 @@ def test_the_same_campaign_on_a_dask_scheduler_with_two_workers(local, built, tm
         from dask.distributed import Client
         with Client(address, timeout="30s") as client:
             client.wait_for_workers(2, timeout=60)
-        remote, _, _ = run_campaign(spec, tmp_path / "remote.parquet", scheduler=address, progress=False)
+        remote = run_campaign(spec, tmp_path / "remote.parquet", scheduler=address, progress=False)[0].to_pylist()
     finally:
         for p in procs[::-1]:
             p.terminate()
@@ -190,7 +190,7 @@ stop_time = 60.0
 samples = 2
 timeout = 1e-6
 """)
-    rows, _, _ = run_campaign(read_spec(path), tmp_path / "runs.csv", workers=1, progress=False)
+    rows = run_campaign(read_spec(path), tmp_path / "runs.csv", workers=1, progress=False)[0].to_pylist()
     assert [r["status"] for r in rows] == ["timeout", "timeout"]
     assert all("timeout = 1e-06 s of wall time reached at t = " in r["message"] and r["end_time"] < 60.0
                for r in rows)
@@ -209,7 +209,8 @@ references = ["{refs / 'references.csv'}", "{refs / 'references_big.csv'}"]
 "Helicopter.m_F" = {{ uniform = [7.0, 8.0] }}
 """)
     spec = read_spec(path)
-    rows, envelopes, _ = run_campaign(spec, tmp_path / "runs.parquet", workers=2, progress=False)
+    table, envelopes, _ = run_campaign(spec, tmp_path / "runs.parquet", workers=2, progress=False)
+    rows = table.to_pylist()
     assert [(r["sample"], Path(r["reference"]).name) for r in rows] == \
         [(0, "references.csv"), (0, "references_big.csv"), (1, "references.csv"), (1, "references_big.csv")]
     assert set(envelopes) == {str(refs / "references.csv"), str(refs / "references_big.csv")}

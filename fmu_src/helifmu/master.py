@@ -1025,7 +1025,7 @@ def _main(argv) -> int:
         steps_json = out.with_suffix(".steps.json")
         steps_json.write_text(json.dumps(metrics, indent=1))
         print(table(metrics))
-    settings = [args.ssp.name, args.ordering, f"step {args.step_size:g} s",
+    settings = [f"{args.ssp.parent.name}/{args.ssp.name}", args.ordering, f"step {args.step_size:g} s",
                 *([f"references {args.references.name}"] if args.references else []),
                 f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
                 *(f"{n} = {v:g}" for n, v in values.items())]

@@ -111,10 +111,10 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler: str | None = None,
-                 resume: bool = False, progress: bool = True) -> tuple[list[dict], dict, float]:
-    """Run the campaign of *spec* into *output*: its rows (sorted by run), the envelopes of
-    the runs by reference name (see :func:`helifmu.campaign.worker.run_chunk`) and the
-    system's start time."""
+                 resume: bool = False, progress: bool = True):
+    """Run the campaign of *spec* into *output*: its rows (a pyarrow Table sorted by run),
+    the envelopes of the runs by reference name (see
+    :func:`helifmu.campaign.worker.run_chunk`) and the system's start time."""
     from dask.distributed import as_completed
 
     from .worker import run_chunk
@@ -168,8 +168,8 @@ def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler
             client.close()
             if cluster is not None:
                 cluster.close()
-    rows, envelopes = journal.finish()
-    return rows, envelopes, settings["start_time"]
+    table, envelopes = journal.finish()
+    return table, envelopes, settings["start_time"]
 
 
 def _ordered(rows: list[dict], spec: Spec, with_reference: bool) -> list[dict]:
@@ -212,26 +212,27 @@ def _main(argv) -> int:
     output = args.output or Path.cwd() / f"{spec.path.stem}.parquet"
     t0 = _time.perf_counter()
     try:
-        rows, envelopes, start = run_campaign(spec, output, args.workers, args.scheduler, args.resume,
-                                              not args.no_progress)
+        table, envelopes, start = run_campaign(spec, output, args.workers, args.scheduler, args.resume,
+                                               not args.no_progress)
     except KeyboardInterrupt:
         print(f"helifmu-campaign: interrupted; the runs done are in {output}.parts (--resume goes on)",
               file=sys.stderr)
         return 130
     wall = _time.perf_counter() - t0
-    text = summary(rows)
+    text = summary(table)
     summary_path = output.with_suffix(".summary.md")
     summary_path.write_text(f"# {spec.path.name}\n\n{text}\n")
     print(text)
-    lines = [f"results: {output} ({len(rows)} runs, {wall:.1f} s, {len(rows) / max(wall, 1e-9):.1f} runs/s)",
+    n = table.num_rows
+    lines = [f"results: {output} ({n} runs, {wall:.1f} s, {n / max(wall, 1e-9):.1f} runs/s)",
              f"summary: {summary_path}"]
-    if not args.no_plot and rows:
+    if not args.no_plot and n:
         from .worker import envelope_grid
 
         h = spec.step_size
         grid = start + envelope_grid(start, h, int(round((spec.stop_time - start) / h))) * h
-        png = figure(rows, [v.name for v in spec.vary], envelopes, grid, output.with_suffix(".png"),
-                     f"{spec.path.name}: {len(rows)} runs")
+        png = figure(table, [v.name for v in spec.vary], envelopes, grid, output.with_suffix(".png"),
+                     f"{spec.path.name}: {n} runs")
         lines.append(f"figure:  {png}")
     print("\n".join(lines))
     return 0

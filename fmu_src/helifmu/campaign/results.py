@@ -5,12 +5,12 @@ and its figure.
 While the campaign runs, each finished chunk is a Parquet file (and the envelope of its
 runs an ``.npz``) in ``OUTPUT.parts/``, written under a temporary name and renamed, so that a
 killed campaign leaves only whole parts. :meth:`Journal.finish` merges the parts (and the
-rows of an OUTPUT being resumed) into OUTPUT, Parquet or CSV by its suffix, sorted by
-``sample`` and ``reference``, and removes the parts.
+table of an OUTPUT being resumed) into OUTPUT, Parquet or CSV by its suffix, sorted by
+``sample`` and ``reference``, and removes the parts. The rows stay in Arrow tables (columns
+of numbers, not Python objects per value): a campaign of 10^5 runs is some 50 MB.
 """
 from __future__ import annotations
 
-import csv
 import math
 import os
 import shutil
@@ -18,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 
 from ..cli import UserError
 
 SUFFIXES = (".parquet", ".csv")
+TEXT = ("status", "message", "reference")
 #: The summary's metrics, in order, with their units (and a factor to show them in).
 SUMMARY = (("rise.max", "s", 1.0), ("settling.max", "s", 1.0), ("unsettled", "", 1.0),
            ("overshoot.max", "cm", 100.0), ("overshoot_yaw.max", "deg", math.degrees(1.0)),
@@ -33,38 +35,74 @@ SUMMARY = (("rise.max", "s", 1.0), ("settling.max", "s", 1.0), ("unsettled", "",
 QUANTILES = (0.0, 0.05, 0.5, 0.95, 1.0)
 
 
-def read_rows(path: Path) -> list[dict]:
-    """The rows of a results file (Parquet or CSV)."""
+def read_results(path: Path) -> pa.Table:
+    """A results file (Parquet or CSV) as a table."""
+    path = Path(path)
     if path.suffix == ".parquet":
-        return pq.read_table(path).to_pylist()
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    for row in rows:
-        for k, v in row.items():
-            if k in ("status", "message", "reference"):
-                continue
-            try:
-                row[k] = float(v) if v != "" else math.nan
-            except ValueError:
-                pass
-        row["sample"] = int(row["sample"])
-    return rows
+        return pq.read_table(path)
+    names = pcsv.read_csv(path, read_options=pcsv.ReadOptions(block_size=1 << 20)).column_names
+    types = {n: pa.string() if n in TEXT else pa.int64() if n == "sample" else pa.float64() for n in names}
+    return pcsv.read_csv(path, convert_options=pcsv.ConvertOptions(column_types=types, strings_can_be_null=False))
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a results file (Parquet or CSV), for a few runs (tests, a look)."""
+    return read_results(path).to_pylist()
+
+
+def column(table: pa.Table, name: str) -> np.ndarray:
+    """A numeric column as floats (NaN where missing or null; all NaN if there is none)."""
+    if name not in table.column_names:
+        return np.full(table.num_rows, math.nan)
+    return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=float)
+
+
+def texts(table: pa.Table, name: str) -> np.ndarray:
+    if name not in table.column_names:
+        return np.full(table.num_rows, "", dtype=object)
+    return np.array(["" if v is None else v for v in table.column(name).to_pylist()], dtype=object)
 
 
 def _table(rows: list[dict]) -> pa.Table:
     """Rows as a table: ``sample`` an integer, text columns strings, the rest float64."""
     columns = list(dict.fromkeys(k for row in rows for k in row))
-    text = {"status", "message", "reference"}
     arrays = []
     for name in columns:
         values = [row.get(name) for row in rows]
         if name == "sample":
             arrays.append(pa.array(values, pa.int64()))
-        elif name in text:
-            arrays.append(pa.array([None if v is None else str(v) for v in values], pa.string()))
+        elif name in TEXT:
+            arrays.append(pa.array(["" if v is None else str(v) for v in values], pa.string()))
         else:
             arrays.append(pa.array([math.nan if v is None else float(v) for v in values], pa.float64()))
     return pa.Table.from_arrays(arrays, names=columns)
+
+
+def _concat(tables: list[pa.Table]) -> pa.Table:
+    """Tables of rows with (maybe) other columns: one table, the union of the columns in the
+    order they first come, missing numbers NaN and missing texts empty."""
+    tables = [t for t in tables if t.num_rows]
+    if not tables:
+        return pa.table({"sample": pa.array([], pa.int64())})
+    order = list(dict.fromkeys(n for t in tables for n in t.column_names))
+    out = []
+    for t in tables:
+        cols = {}
+        for n in order:
+            if n in t.column_names:
+                cols[n] = t.column(n)
+            elif n in TEXT:
+                cols[n] = pa.array([""] * t.num_rows, pa.string())
+            else:
+                cols[n] = pa.array(np.full(t.num_rows, math.nan), pa.float64())
+        out.append(pa.table(cols))
+    return pa.concat_tables(out)
+
+
+def _save_envelopes(path: Path, envelopes: dict):
+    with open(path, "wb") as f:
+        np.savez(f, **{f"{name}|{k}": a for name, (lo, hi, n) in envelopes.items()
+                       for k, a in (("min", lo), ("max", hi), ("n", np.array(n)))})
 
 
 class Journal:
@@ -75,10 +113,10 @@ class Journal:
         if self.output.suffix not in SUFFIXES:
             raise UserError(f"--output {self.output}: the suffix chooses the format, .parquet or .csv")
         self.parts = self.output.with_name(self.output.name + ".parts")
-        self.previous: list[dict] = []
+        self.previous = None
         if resume:
             if self.output.exists():
-                self.previous = read_rows(self.output)
+                self.previous = read_results(self.output)
         else:   # a new campaign: what an earlier one left goes
             shutil.rmtree(self.parts, ignore_errors=True)
             self.envelope_file().unlink(missing_ok=True)
@@ -87,11 +125,13 @@ class Journal:
 
     def done(self) -> set[tuple[int, str]]:
         """(sample, reference) of every run already written (resumed or in the parts)."""
-        keys = {(int(r["sample"]), r.get("reference") or "") for r in self.previous}
+        keys = set()
+        tables = [self.previous] if self.previous is not None else []
         for part in sorted(self.parts.glob("part-*.parquet")):
-            columns = [c for c in ("sample", "reference") if c in pq.read_schema(part).names]
-            t = pq.read_table(part, columns=columns).to_pylist()
-            keys |= {(int(r["sample"]), r.get("reference") or "") for r in t}
+            tables.append(pq.read_table(part, columns=[c for c in ("sample", "reference")
+                                                       if c in pq.read_schema(part).names]))
+        for t in tables:
+            keys |= set(zip(column(t, "sample").astype(int).tolist(), texts(t, "reference").tolist()))
         return keys
 
     def write(self, rows: list[dict], envelopes: dict):
@@ -101,9 +141,7 @@ class Journal:
         tmp = stem.with_suffix(".tmp")
         pq.write_table(_table(rows), tmp)
         if envelopes:
-            with open(tmp.with_suffix(".npztmp"), "wb") as f:
-                np.savez(f, **{f"{name}|{k}": a for name, (lo, hi, n) in envelopes.items()
-                               for k, a in (("min", lo), ("max", hi), ("n", np.array(n)))})
+            _save_envelopes(tmp.with_suffix(".npztmp"), envelopes)
             os.replace(tmp.with_suffix(".npztmp"), stem.with_suffix(".npz"))
         os.replace(tmp, stem.with_suffix(".parquet"))
 
@@ -117,8 +155,7 @@ class Journal:
             if not path.exists():
                 continue
             with np.load(path) as z:
-                names = {k.rsplit("|", 1)[0] for k in z.files}
-                for name in names:
+                for name in {k.rsplit("|", 1)[0] for k in z.files}:
                     lo, hi, n = z[f"{name}|min"], z[f"{name}|max"], int(z[f"{name}|n"])
                     if name in env:
                         a, b, m = env[name]
@@ -127,60 +164,53 @@ class Journal:
                         env[name] = (lo, hi, n)
         return env
 
-    def finish(self) -> tuple[list[dict], dict]:
-        """Merge everything into OUTPUT, sorted by run; remove the parts; the rows and the
+    def finish(self) -> tuple[pa.Table, dict]:
+        """Merge everything into OUTPUT, sorted by run; remove the parts; the table and the
         envelopes by reference name."""
-        rows = list(self.previous)
-        for part in sorted(self.parts.glob("part-*.parquet")):
-            rows += pq.read_table(part).to_pylist()
-        rows.sort(key=lambda r: (int(r["sample"]), r.get("reference") or ""))
+        tables = [self.previous] if self.previous is not None else []
+        tables += [pq.read_table(part) for part in sorted(self.parts.glob("part-*.parquet"))]
+        table = _concat(tables)
+        keys = [("sample", "ascending")] + ([("reference", "ascending")] if "reference" in table.column_names else [])
+        table = table.sort_by(keys)
         env = self.merged_envelopes()
         self.output.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.output.with_name(self.output.name + ".tmp")
         if self.output.suffix == ".parquet":
-            pq.write_table(_table(rows), tmp)
+            pq.write_table(table, tmp)
         else:
-            columns = list(dict.fromkeys(k for row in rows for k in row))
-            with open(tmp, "w", newline="") as f:
-                w = csv.DictWriter(f, columns)
-                w.writeheader()
-                for row in rows:
-                    w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else
-                                    repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+            pcsv.write_csv(table, tmp)
         os.replace(tmp, self.output)
         if env:
-            np.savez(self.envelope_file(), **{f"{name}|{k}": a for name, (lo, hi, n) in env.items()
-                                                for k, a in (("min", lo), ("max", hi), ("n", np.array(n)))})
+            _save_envelopes(self.envelope_file(), env)
         shutil.rmtree(self.parts, ignore_errors=True)
-        return rows, env
+        return table, env
 
 
-def summary(rows: list[dict]) -> str:
+def summary(table: pa.Table) -> str:
     """Markdown: the quantiles of each metric over the runs that finished, the runs by
     status, and the failed runs."""
-    ok = [r for r in rows if r.get("status") == "ok"]
-    lines = [f"{len(rows)} runs: " + ", ".join(f"{s} {sum(r.get('status') == s for r in rows)}"
-                                                for s in dict.fromkeys(r.get("status") for r in rows)), ""]
-    lines += ["| metric | unit | min | 5% | median | 95% | max |", "|---|---|---:|---:|---:|---:|---:|"]
+    status = texts(table, "status")
+    ok = status == "ok"
+    lines = [f"{table.num_rows} runs: " + ", ".join(f"{s} {int(np.sum(status == s))}" for s in dict.fromkeys(status)),
+             "", "| metric | unit | min | 5% | median | 95% | max |", "|---|---|---:|---:|---:|---:|---:|"]
     for name, unit, k in SUMMARY:
-        x = np.array([r.get(name, math.nan) for r in ok], dtype=float)
+        x = column(table, name)[ok]
         x = x[np.isfinite(x)]
-        if not len(x):
-            continue
-        q = np.quantile(x * k, QUANTILES)
-        lines.append(f"| {name} | {unit} | " + " | ".join(f"{v:.4g}" for v in q) + " |")
-    failed = [r for r in rows if r.get("status") != "ok"]
-    if failed:
+        if len(x):
+            lines.append(f"| {name} | {unit} | " + " | ".join(f"{v:.4g}" for v in np.quantile(x * k, QUANTILES)) + " |")
+    failed = np.flatnonzero(~ok)
+    if len(failed):
+        sample, reference, message = column(table, "sample"), texts(table, "reference"), texts(table, "message")
         lines += ["", "Failed runs:", "", "| sample | reference | status | message |", "|---:|---|---|---|"]
-        for r in failed[:50]:
-            lines.append(f"| {r['sample']} | {r.get('reference') or ''} | {r['status']} | "
-                         f"{str(r.get('message', '')).replace('|', '/')[:200]} |")
+        for i in failed[:50]:
+            lines.append(f"| {int(sample[i])} | {reference[i]} | {status[i]} | "
+                         f"{str(message[i]).replace('|', '/')[:200]} |")
         if len(failed) > 50:
             lines.append(f"| ... | | | {len(failed) - 50} more in the results |")
     return "\n".join(lines)
 
 
-def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.ndarray, path: Path,
+def figure(table: pa.Table, varied: list[str], envelopes: dict, grid_time: np.ndarray, path: Path,
            title: str) -> Path:
     """Histograms of the metrics, each metric against each varied variable, and the
     envelope of q1, q2, q3 and q6 over the runs (the envelopes' first four rows) with their
@@ -192,16 +222,17 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
 
     from .worker import ENVELOPE
 
-    ok = [r for r in rows if r.get("status") == "ok"]
+    ok = texts(table, "status") == "ok"
 
-    def column(name):
-        return np.array([float(r.get(name, math.nan)) for r in ok])
+    def values(name):
+        return column(table, name)[ok]
 
     # the metrics that vary over the runs (a constant one is said in its panel's place)
-    metrics = [(n, u, k) for n, u, k in SUMMARY if n != "wall_time" and np.isfinite(column(n)).any()]
-    varying = [(n, u, k) for n, u, k in metrics if np.ptp(column(n)[np.isfinite(column(n))]) > 0]
+    metrics = [(n, u, k) for n, u, k in SUMMARY if n != "wall_time" and np.isfinite(values(n)).any()]
+    varying = [(n, u, k) for n, u, k in metrics if np.ptp(values(n)[np.isfinite(values(n))]) > 0]
     scatter = varying if varied else []
-    groups = sorted({r.get("reference") or "" for r in ok})   # a colour per references file
+    which = texts(table, "reference")[ok]
+    groups = sorted(set(which))   # a colour per references file
 
     def label(name):
         return Path(name).name if name else "References"
@@ -225,10 +256,9 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"{state} [{'deg' if angle else 'm'}] (reference dashed)")
         ax.legend(fontsize=7)
-    which = np.array([r.get("reference") or "" for r in ok])
     for i, (name, unit, k) in enumerate(varying):
         ax = axes[1 + i // n_cols][i % n_cols]
-        x = column(name) * k
+        x = values(name) * k
         ax.set_visible(True)
         bins = np.histogram_bin_edges(x[np.isfinite(x)], bins=30)
         for n, g in enumerate(groups):
@@ -242,12 +272,12 @@ def figure(rows: list[dict], varied: list[str], envelopes: dict, grid_time: np.n
             ax.set_visible(True)
             for n, g in enumerate(groups):
                 pick = which == g
-                ax.plot(column(var)[pick], column(name)[pick] * k, ".", ms=3, color=f"C{n}", label=label(g))
+                ax.plot(values(var)[pick], values(name)[pick] * k, ".", ms=3, color=f"C{n}", label=label(g))
             ax.set_xlabel(var)
             ax.set_ylabel(f"{name} [{unit}]" if unit else name)
     constant = [n for n, _, _ in metrics if n not in {m[0] for m in varying}]
     if constant:
-        title += "\nthe same in every run: " + ", ".join(f"{n} = {column(n)[np.isfinite(column(n))][0]:g}"
+        title += "\nthe same in every run: " + ", ".join(f"{n} = {values(n)[np.isfinite(values(n))][0]:g}"
                                                       for n in constant)
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
