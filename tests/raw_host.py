@@ -260,3 +260,31 @@ def in_new_process(function: str, *args, timeout: float = 120.0):
     if r.returncode != 0:
         raise Crashed(f"{function} failed with status {r.returncode}:\n{r.stderr[-3000:]}")
     return ast.literal_eval(r.stdout.strip().splitlines()[-1])
+
+
+def play_call_table(fmu, allowed: dict, phases, into, call, recover, strict: bool = False,
+                    refusals=("{function}: not allowed in state {phase}",)) -> list:
+    """Every function of *allowed* (``{function: the phases where it is allowed}``) in every
+    phase of *phases*, on *fmu* (a RawFMU or RawFMU3): ``into(phase)`` makes an instance in
+    that phase, ``call(c, function, state)`` calls the function with valid arguments (state:
+    an FMU state of the same phase), ``recover(c, function, phase)`` resets and frees it
+    (asserting that it still works). Where allowed the call returns OK (*strict*) or OK or
+    an error that is not about the call sequence; elsewhere Error with one of *refusals* in
+    the log. The cases that are not so: ``(function, phase, status, messages)``."""
+    wrong = []
+    for function, where in allowed.items():
+        for phase in phases:
+            c = into(phase)
+            _, state = fmu.get_state(c)
+            fmu.log.clear()
+            got = call(c, function, state)
+            text = fmu.messages()
+            if phase in where:
+                bad = got != OK if strict else (got not in (OK, ERROR) or "not allowed in state" in text)
+            else:
+                bad = got != ERROR or not any(r.format(function=function, phase=phase) in text for r in refusals)
+            if bad:
+                wrong.append((function, phase, got, text))
+            fmu.free_state(c, state)
+            recover(c, function, phase)
+    return wrong

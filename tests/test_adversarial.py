@@ -18,7 +18,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated
+from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated, play_call_table
 
 FMUS = [fmu_key(m, kind) for m, kind in every_fmu()]
 HELICOPTERS = [k for k in FMUS if k.endswith(("Helicopter", "HelicopterNE"))]
@@ -102,25 +102,14 @@ def _call_table(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
     phases = PHASES if fmu.name == "Helicopter" or fmu.name == "HelicopterNE" else \
         [p for p in PHASES if p != "StepFailed"]   # only the Helicopter can discard a step
-    wrong = []
-    for function, allowed in ALLOWED.items():
-        for phase in phases:
-            c = _into(fmu, phase)
-            status, state = fmu.get_state(c)  # a state of this very phase, for fmi2SetFMUstate
-            fmu.log.clear()
-            got = _call(fmu, c, function, state)
-            if phase in allowed:
-                # allowed: OK, or a refusal for another reason than the call sequence
-                if got not in (OK, ERROR) or "not allowed in state" in fmu.messages():
-                    wrong.append((function, phase, got, fmu.messages()))
-            elif got != ERROR or f"{function}: not allowed in state {phase}" not in fmu.messages():
-                wrong.append((function, phase, got, fmu.messages()))
-            # refused or not, the instance goes on: reset, initialize, step
-            fmu.free_state(c, state)
-            assert fmu.lib.fmi2Reset(c) == OK, (function, phase, fmu.messages())
-            assert fmu.init(c) == [OK] * 4 and fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == OK, (function, phase)
-            fmu.lib.fmi2FreeInstance(c)
-    return wrong
+
+    def recover(c, function, phase):   # refused or not, the instance goes on: reset, initialize, step
+        assert fmu.lib.fmi2Reset(c) == OK, (function, phase, fmu.messages())
+        assert fmu.init(c) == [OK] * 4 and fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == OK, (function, phase)
+        fmu.lib.fmi2FreeInstance(c)
+
+    return play_call_table(fmu, ALLOWED, phases, lambda phase: _into(fmu, phase),
+                           lambda c, function, state: _call(fmu, c, function, state), recover)
 
 
 @pytest.mark.parametrize("key", FMUS)
@@ -497,20 +486,13 @@ def _me_call(fmu, c, function):
 
 def _me_call_table(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    wrong = []
-    for function, allowed in ME_ALLOWED.items():
-        for phase in ME_PHASES:
-            c = _me_into(fmu, phase)
-            fmu.log.clear()
-            got = _me_call(fmu, c, function)
-            if phase in allowed:
-                if got != OK:
-                    wrong.append((function, phase, got, fmu.messages()))
-            elif got != ERROR or "not allowed in state" not in fmu.messages():
-                wrong.append((function, phase, got, fmu.messages()))
-            assert fmu.lib.fmi2Reset(c) == OK
-            fmu.lib.fmi2FreeInstance(c)
-    return wrong
+
+    def recover(c, function, phase):
+        assert fmu.lib.fmi2Reset(c) == OK
+        fmu.lib.fmi2FreeInstance(c)
+
+    return play_call_table(fmu, ME_ALLOWED, ME_PHASES, lambda phase: _me_into(fmu, phase),
+                           lambda c, function, state: _me_call(fmu, c, function), recover, strict=True)
 
 
 @pytest.mark.parametrize("key", [k for k in FMUS if k == "native/Helicopter"])

@@ -16,7 +16,7 @@ import pytest
 from fmpy import extract
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from raw_host import ERROR, OK, WARNING, RawFMU, isolated
+from raw_host import ERROR, OK, WARNING, RawFMU, isolated, play_call_table
 from raw_host3 import RawFMU3
 
 FMUS = [fmu_key(m, k) for m, k in every_fmu(3)]
@@ -98,24 +98,16 @@ def _call(fmu: RawFMU3, c, function: str, state=None) -> int:
 def _call_table(fmu_file, unzip_dir):
     fmu = RawFMU3(fmu_file, unzip_dir)
     phases = PHASES if fmu.name == "Helicopter" else [p for p in PHASES if p != STEP_FAILED]
-    wrong = []
-    for function, allowed in ALLOWED.items():
-        for phase in phases:
-            c = _into(fmu, phase)
-            _, state = fmu.get_state(c)   # a state of this very phase, for fmi3SetFMUState
-            fmu.log.clear()
-            got = _call(fmu, c, function, state)
-            if phase in allowed:
-                if got not in (OK, ERROR) or "not allowed in state" in fmu.messages():
-                    wrong.append((function, phase, got, fmu.messages()))
-            elif got != ERROR or (f"{function}: not allowed in state {phase}" not in fmu.messages() and
-                                  f"{function}: the instance is Co-Simulation" not in fmu.messages()):
-                wrong.append((function, phase, got, fmu.messages()))
-            fmu.free_state(c, state)
-            assert fmu.lib.fmi3Reset(c) == OK, (function, phase, fmu.messages())
-            assert fmu.init(c) == [OK] * 3 and fmu.step(c, 0.0, 0.01)[:3] == (OK, False, False), (function, phase)
-            fmu.lib.fmi3FreeInstance(c)
-    return wrong
+
+    def recover(c, function, phase):
+        assert fmu.lib.fmi3Reset(c) == OK, (function, phase, fmu.messages())
+        assert fmu.init(c) == [OK] * 3 and fmu.step(c, 0.0, 0.01)[:3] == (OK, False, False), (function, phase)
+        fmu.lib.fmi3FreeInstance(c)
+
+    return play_call_table(fmu, ALLOWED, phases, lambda phase: _into(fmu, phase),
+                           lambda c, function, state: _call(fmu, c, function, state), recover,
+                           refusals=("{function}: not allowed in state {phase}", "{function}: the instance is "
+                                                                                  "Co-Simulation"))
 
 
 @pytest.mark.parametrize("key", FMUS)
@@ -189,20 +181,13 @@ def _me_call(fmu, c, function):
 
 def _me_call_table(fmu_file, unzip_dir):
     fmu = RawFMU3(fmu_file, unzip_dir)
-    wrong = []
-    for function, allowed in ME_ALLOWED.items():
-        for phase in ME_PHASES:
-            c = _me_into(fmu, phase)
-            fmu.log.clear()
-            got = _me_call(fmu, c, function)
-            if phase in allowed:
-                if got != OK:
-                    wrong.append((function, phase, got, fmu.messages()))
-            elif got != ERROR or f"{function}: not allowed in state {phase}" not in fmu.messages():
-                wrong.append((function, phase, got, fmu.messages()))
-            assert fmu.lib.fmi3Reset(c) == OK
-            fmu.lib.fmi3FreeInstance(c)
-    return wrong
+
+    def recover(c, function, phase):
+        assert fmu.lib.fmi3Reset(c) == OK
+        fmu.lib.fmi3FreeInstance(c)
+
+    return play_call_table(fmu, ME_ALLOWED, ME_PHASES, lambda phase: _me_into(fmu, phase),
+                           lambda c, function, state: _me_call(fmu, c, function), recover, strict=True)
 
 
 def test_the_fmi3_model_exchange_call_table(built, unzipped):
