@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     for kind, ssp in (("Python", args.ssp), ("native C99", native), ("native C99, FMI 3.0", fmi3)):
         if not ssp.exists():
             continue
-        engines = ("fmpy",) if "3.0" in kind else ("compiled", "fmpy")
+        engines = ("compiled", "fmpy")
         for engine in engines:
             for ordering in ORDERINGS:
                 master = Master(ssp, ordering=ordering, engine=engine)

@@ -132,6 +132,12 @@ def test_the_same_campaign_on_a_dask_scheduler_with_two_workers(local, built, tm
     _same_rows(remote, rows)
 
 
+def test_the_fmi3_loop_gives_the_same_rows(local, built, tmp_path):
+    spec, rows, _, folder = local
+    fmi3 = read_spec(_spec(tmp_path, SMALL.format(ssp=built["fmi3/HelicopterLoop"])))
+    _same_rows(run_campaign(fmi3, tmp_path / "fmi3.parquet", workers=2, progress=False)[0].to_pylist(), rows)
+
+
 def test_failing_runs_are_rows_and_the_campaign_completes(built, tmp_path):
     """A mass the Helicopter refuses (error), a Controller that flips the vehicle (its tail
     arm of the wrong sign: the body-123 singularity, a discard), and a good run."""

@@ -24,10 +24,10 @@ def _same(a, b):
     assert a.parameters == b.parameters
 
 
-@pytest.mark.parametrize("ssp", ["native/HelicopterLoop", "HelicopterLoop"])
+@pytest.mark.parametrize("ssp", ["native/HelicopterLoop", "fmi3/HelicopterLoop", "HelicopterLoop"])
 @pytest.mark.parametrize("ordering", ["gauss-seidel", "jacobi"])
 def test_the_compiled_loop_is_the_fmpy_loop_bit_for_bit(built, ssp, ordering):
-    stop = 60.0 if ssp.startswith("native") else 8.0
+    stop = 8.0 if ssp == "HelicopterLoop" else 60.0
     a = Master(built[ssp], ordering=ordering, engine="compiled").run(stop)
     b = Master(built[ssp], ordering=ordering, engine="fmpy").run(stop)
     assert a.engine == "compiled" and b.engine == "fmpy"
@@ -56,6 +56,14 @@ def test_a_refused_step_and_a_refused_parameter_are_reported_alike(built):
     assert messages[0] == messages[1] and "m_F = -1.0: must be positive" in messages[0]
 
 
+def test_a_refused_fmi3_step_is_reported_as_on_fmpy(built):
+    singular = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}
+    a = Master(built["fmi3/HelicopterLoop"], values=singular, engine="compiled").run(5.0)
+    b = Master(built["fmi3/HelicopterLoop"], values=singular, engine="fmpy").run(5.0)
+    assert "(terminateSimulation)" in a.stopped and "singularity" in a.stopped
+    _same(a, b)
+
+
 @pytest.mark.parametrize("engine", ["compiled", "fmpy"])
 def test_a_references_table_plays_as_the_references_fmu(built, engine):
     default = Master(built["native/HelicopterLoop"], engine="fmpy").run(60.0)
@@ -68,10 +76,11 @@ def test_a_references_table_plays_as_the_references_fmu(built, engine):
 
 
 def test_the_engine_is_refused_where_it_cannot_run(built):
-    with pytest.raises(UserError, match="not with an FMI 3.0 FMU"):
-        Master(built["fmi3/HelicopterLoop"], engine="compiled").run(1.0)
+    with pytest.raises(UserError, match="not with Model Exchange"):
+        Master(built["native/HelicopterLoop"], model_exchange=["Helicopter"], engine="compiled").run(1.0)
     with pytest.raises(UserError, match="real-time"):
         Master(built["native/HelicopterLoop"], engine="compiled").run(1.0, real_time=True)
-    assert Master(built["fmi3/HelicopterLoop"]).run(1.0).engine == "fmpy"   # auto: fmpy there
+    assert Master(built["fmi3/HelicopterLoop"]).run(1.0).engine == "compiled"   # auto
+    assert Master(built["native/HelicopterLoop"], model_exchange=["Helicopter"]).run(1.0).engine == "fmpy"
     with pytest.raises(UserError, match="engine 'fast'"):
         Master(built["native/HelicopterLoop"], engine="fast")

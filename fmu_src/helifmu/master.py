@@ -21,6 +21,7 @@ component at every communication point, named ``Component.variable``.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -251,7 +252,8 @@ class _Component:
                                    modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
 
     def binary(self) -> str:
-        return str(Path(self.dir) / "binaries" / "linux64" / f"{self.md.coSimulation.modelIdentifier}.so")
+        platform = "x86_64-linux" if self.fmi3 else "linux64"
+        return str(Path(self.dir) / "binaries" / platform / f"{self.md.coSimulation.modelIdentifier}.so")
 
     def instantiate(self):
         if self.table is not None:
@@ -297,9 +299,9 @@ class Master:
         A references CSV (as ``build_fmu.py --references`` takes) played instead of the
         component ``References``: another scenario without building an FMU.
     engine : str
-        ``compiled``: the inner loop in C (:mod:`helifmu.loop`; FMI 2.0 Co-Simulation FMUs,
-        Linux); ``fmpy``: fmpy's FMU2Slave and FMU3Slave; ``auto`` (default): compiled where
-        it can be (not with FMI 3.0, Model Exchange or real-time pacing), else fmpy. Both make
+        ``compiled``: the inner loop in C (:mod:`helifmu.loop`; FMI 2.0 and 3.0 Co-Simulation
+        FMUs, Linux); ``fmpy``: fmpy's FMU2Slave and FMU3Slave; ``auto`` (default): compiled
+        where it can be (not with Model Exchange or real-time pacing), else fmpy. Both make
         the same FMI calls in the same order: the same results.
     """
 
@@ -431,8 +433,7 @@ class Master:
         """The engine a run of *comps* takes (see the class's *engine*)."""
         from . import loop
 
-        why = ("an FMI 3.0 FMU" if any(c.fmi3 for c in comps) else "Model Exchange" if self.model_exchange
-               else "real-time pacing" if real_time else None)
+        why = "Model Exchange" if self.model_exchange else "real-time pacing" if real_time else None
         if self.engine == "fmpy" or (self.engine == "auto" and (why or not loop.available())):
             return "fmpy"
         if why:
@@ -508,7 +509,8 @@ class Master:
                         if e.status != 2:
                             raise
                         t = start + (k0 + loop.done) * h
-                        stopped = (f"{comps[e.component].name} refused the step from t = {t!r} s (fmi2Discard): "
+                        how = "terminateSimulation" if comps[e.component].fmi3 else "fmi2Discard"
+                        stopped = (f"{comps[e.component].name} refused the step from t = {t!r} s ({how}): "
                                    f"the run ends there ({e.message})")
                         n = loop.done
                     ks = np.arange(k0, k0 + n)
@@ -626,7 +628,8 @@ def loop_of(comps, record=None):
         sources = [int(offsets[src]) + i for src, outs in c.sources for i in outs]
         inputs.append(list(zip(c.input_vrs, sources)))
     specs = [{"name": c.name, "table": c.table} if c.table is not None else
-             {"name": c.name, "binary": c.binary(), "guid": c.md.guid, "resources": Path(c.dir, "resources").as_uri()}
+             {"name": c.name, "binary": c.binary(), "version": 3 if c.fmi3 else 2, "guid": c.md.guid,
+              "resources": str(Path(c.dir, "resources")) + os.sep if c.fmi3 else Path(c.dir, "resources").as_uri()}
              for c in comps]
     indices = list(range(len(names))) if record is None else [names.index(n) for n in record]
     return CompiledLoop(specs, [c.output_vrs for c in comps], inputs, indices)
@@ -979,9 +982,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="play this references CSV (header time,q1_ref,q2_ref,q3_ref,q6_ref; as build_fmu.py "
                          "--references takes) instead of the References FMU: another scenario without a build")
     ap.add_argument("--engine", choices=ENGINES, default="auto",
-                    help="compiled: the master's inner loop in C (FMI 2.0 Co-Simulation FMUs, Linux; compiled "
-                         "with cc on first use); fmpy: through fmpy's FMU2Slave/FMU3Slave; auto: compiled where it "
-                         "can be (not with FMI 3.0, --model-exchange or --real-time), else fmpy. The same results")
+                    help="compiled: the master's inner loop in C (FMI 2.0 and 3.0 Co-Simulation FMUs, Linux; "
+                         "compiled with cc on first use); fmpy: through fmpy's FMU2Slave/FMU3Slave; auto: compiled "
+                         "where it can be (not with --model-exchange or --real-time), else fmpy. The same results")
     ap.add_argument("--no-initial-exchange", action="store_true",
                     help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
     ap.add_argument("-o", "--output", type=Path,

@@ -1,4 +1,4 @@
-"""The master's inner loop in C (``loop.c``): FMI 2.0 Co-Simulation FMUs (or tables) stepped
+"""The master's inner loop in C (``loop.c``): FMI 2.0 and 3.0 Co-Simulation FMUs (or tables) stepped
 without Python between the calls. :class:`CompiledLoop` wraps it with ctypes; the library is
 compiled on first use with the system C compiler into the user's cache
 (``$XDG_CACHE_HOME/helifmu``, a name from a hash of the source), and :func:`available` says
@@ -24,8 +24,8 @@ _lib = None
 _error: str | None = None
 
 _SIGNATURES = {
-    "loop_new": (c_void_p, [c_int, POINTER(c_char_p), POINTER(c_char_p), POINTER(c_char_p), POINTER(c_char_p),
-                            c_char_p, ctypes.c_size_t]),
+    "loop_new": (c_void_p, [c_int, POINTER(c_char_p), POINTER(c_int), POINTER(c_char_p), POINTER(c_char_p),
+                            POINTER(c_char_p), c_char_p, ctypes.c_size_t]),
     "loop_free": (None, [c_void_p]),
     "loop_table": (c_int, [c_void_p, c_int, c_int, c_int, POINTER(c_double), POINTER(c_double)]),
     "loop_wire": (c_int, [c_void_p, POINTER(c_int), POINTER(c_uint), POINTER(c_int), POINTER(c_uint), POINTER(c_int),
@@ -58,7 +58,8 @@ def library():
     from ..fmi.build import FMI_HEADERS
 
     source = SOURCE.read_bytes()
-    tag = hashlib.sha256(source + (FMI_HEADERS / "fmi2Functions.h").read_bytes()).hexdigest()[:16]
+    tag = hashlib.sha256(source + (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
+                         (FMI_HEADERS / "fmi3Functions.h").read_bytes()).hexdigest()[:16]
     path = _cache() / f"loop-{tag}.so"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -113,9 +114,10 @@ class CompiledLoop:
     Parameters
     ----------
     components : list of dict
-        In the stepping order, each ``{"name", "binary", "guid", "resources"}`` of an
-        extracted FMI 2.0 Co-Simulation FMU, or ``{"name", "table": (times, rows)}`` (rows
-        by output value reference) for a table.
+        In the stepping order, each ``{"name", "binary", "version", "guid", "resources"}``
+        of an extracted FMI 2.0 or 3.0 (``version`` 2 or 3) Co-Simulation FMU (resources: a
+        URI for FMI 2.0, a folder path for 3.0), or ``{"name", "table": (times, rows)}``
+        (rows by output value reference) for a table.
     reads : list of list of int
         Per component, the value references of the outputs read after each step.
     inputs : list of list of (int, int)
@@ -130,7 +132,9 @@ class CompiledLoop:
         enc = lambda key: _array(c_char_p, [(c.get(key) or "").encode() if c.get(key) is not None else None
                                             for c in components])
         err = ctypes.create_string_buffer(2048)
-        self.handle = lib.loop_new(n, enc("binary"), enc("name"), enc("guid"), enc("resources"), err, len(err))
+        versions = _array(c_int, [c.get("version", 2) for c in components])
+        self.handle = lib.loop_new(n, enc("binary"), versions, enc("name"), enc("guid"), enc("resources"), err,
+                                   len(err))
         if not self.handle:
             raise LoopError(3, -1, err.value.decode("utf-8", "replace"))
         self.names = [c["name"] for c in components]

@@ -1,14 +1,15 @@
 /*
  * The inner loop of helifmu's co-simulation master in C (helifmu.loop wraps it with ctypes):
- * FMI 2.0 Co-Simulation FMUs loaded from their binaries, connected output to input, stepped
+ * FMI 2.0 and 3.0 Co-Simulation FMUs loaded from their binaries, connected output to input, stepped
  * at a fixed communication step in Gauss-Seidel or Jacobi order, the recorded outputs written
  * into the caller's array. It does what helifmu.master does through fmpy, call for call
  * (the same FMI calls in the same order, so the same results), without Python between the
  * calls. A component can also be a table (piecewise-constant outputs from rows, as the
  * References FMU plays them), so that a scenario can change without building an FMU.
  *
- * Every function returns 0, or the FMI status of the call that failed (2 Discard, 3 Error)
- * with the component in loop->failed and its last message in loop_message().
+ * Every function returns 0, or the FMI status of the call that failed (2 Discard, 3 Error;
+ * an FMI 3.0 step after which the FMU asks to terminate the simulation is a Discard) with
+ * the component in loop->failed and its last message in loop_message().
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -19,12 +20,25 @@
 #include <dlfcn.h>
 
 #include "fmi2Functions.h"
+#include "fmi3Functions.h"
 
 #define MESSAGE 1024
 
 typedef struct {
     void *lib;
+    int version;                       /* 2 or 3 */
     fmi2Component c;
+    fmi3InstantiateCoSimulationTYPE *instantiate3;
+    fmi3FreeInstanceTYPE *free_instance3;
+    fmi3EnterInitializationModeTYPE *enter3;
+    fmi3ExitInitializationModeTYPE *exit3;
+    fmi3TerminateTYPE *terminate3;
+    fmi3ResetTYPE *reset3;
+    fmi3GetFloat64TYPE *get3;
+    fmi3SetFloat64TYPE *set3;
+    fmi3DoStepTYPE *step3;
+    int tolerance_defined;             /* the experiment, for fmi3EnterInitializationMode */
+    double tolerance, start;
     fmi2CallbackFunctions cb;
     fmi2InstantiateTYPE *instantiate;
     fmi2FreeInstanceTYPE *free_instance;
@@ -79,6 +93,16 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     k->message_status = status;
 }
 
+static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
+{
+    Component *k = (Component *)env;
+    (void)category;
+    if (!k || status < fmi3Warning || !message)
+        return;
+    snprintf(k->message, MESSAGE, "%s", message);   /* FMI 3.0: plain text */
+    k->message_status = status;
+}
+
 static void *symbol(Component *k, const char *name, char *err, size_t n)
 {
     void *f = dlsym(k->lib, name);
@@ -90,9 +114,9 @@ static void *symbol(Component *k, const char *name, char *err, size_t n)
 void loop_free(Loop *loop);
 
 /* A loop of *n* components: binaries[i] the FMU's binary (NULL: a table, given by
-   loop_table), the other arrays what fmi2Instantiate takes. */
-Loop *loop_new(int n, const char **binaries, const char **names, const char **guids, const char **resources,
-               char *err, size_t err_size)
+   loop_table) of FMI versions[i], the other arrays what instantiation takes. */
+Loop *loop_new(int n, const char **binaries, const int *versions, const char **names, const char **guids,
+               const char **resources, char *err, size_t err_size)
 {
     Loop *loop = (Loop *)calloc(1, sizeof(Loop));
     if (!loop)
@@ -114,6 +138,22 @@ Loop *loop_new(int n, const char **binaries, const char **names, const char **gu
         if (!(k->field = (name##TYPE *)symbol(k, #name, err, err_size))) { \
             loop_free(loop);                                               \
             return NULL;                                                   \
+        }
+        k->version = versions[i];
+        if (k->version == 3) {
+            LOAD(instantiate3, fmi3InstantiateCoSimulation) LOAD(free_instance3, fmi3FreeInstance)
+            LOAD(enter3, fmi3EnterInitializationMode) LOAD(exit3, fmi3ExitInitializationMode)
+            LOAD(terminate3, fmi3Terminate) LOAD(reset3, fmi3Reset) LOAD(get3, fmi3GetFloat64)
+            LOAD(set3, fmi3SetFloat64) LOAD(step3, fmi3DoStep)
+            k->c = k->instantiate3(names[i], guids[i], resources[i], fmi3False, fmi3False, fmi3False, fmi3False,
+                                   NULL, 0, k, logger3, NULL);
+            if (!k->c) {
+                snprintf(err, err_size, "%s: %s", names[i],
+                         k->message[0] ? k->message : "fmi3InstantiateCoSimulation failed");
+                loop_free(loop);
+                return NULL;
+            }
+            continue;
         }
         LOAD(instantiate, fmi2Instantiate) LOAD(free_instance, fmi2FreeInstance)
         LOAD(setup, fmi2SetupExperiment) LOAD(enter, fmi2EnterInitializationMode)
@@ -141,7 +181,7 @@ void loop_free(Loop *loop)
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
         if (k->c)
-            k->free_instance(k->c);
+            k->version == 3 ? k->free_instance3(k->c) : k->free_instance(k->c);
         if (k->lib)
             dlclose(k->lib);   /* as fmpy does: this extraction's copy, removed after the run */
         free(k->times); free(k->rows); free(k->shown); free(k->read_vr);   /* read: in loop->all */
@@ -210,6 +250,17 @@ int loop_wire(Loop *loop, const int *read_offsets, const unsigned *read_vr, cons
 
 #define FAILED(i, status) (loop->failed = (i), (int)(status))
 
+/* The FMI calls of a component, in its version. */
+static int get_values(Component *k, const unsigned *vr, size_t n, double *values)
+{
+    return k->version == 3 ? (int)k->get3(k->c, vr, n, values, n) : (int)k->get(k->c, vr, n, values);
+}
+
+static int set_values(Component *k, const unsigned *vr, size_t n, const double *values)
+{
+    return k->version == 3 ? (int)k->set3(k->c, vr, n, values, n) : (int)k->set(k->c, vr, n, values);
+}
+
 static int read_outputs(Loop *loop, int i)
 {
     Component *k = &loop->comp[i];
@@ -220,7 +271,7 @@ static int read_outputs(Loop *loop, int i)
             k->read[j] = k->read_vr[j] < (unsigned)k->n_columns ? k->shown[k->read_vr[j]] : 0.0;
         return 0;
     }
-    fmi2Status s = k->get(k->c, k->read_vr, (size_t)k->n_read, k->read);
+    int s = get_values(k, k->read_vr, (size_t)k->n_read, k->read);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -231,7 +282,7 @@ static int transfer(Loop *loop, int i)
         return 0;
     for (int j = 0; j < k->n_in; j++)
         k->in_values[j] = loop->all[k->in_from[j]];
-    fmi2Status s = k->set(k->c, k->in_vr, (size_t)k->n_in, k->in_values);
+    int s = set_values(k, k->in_vr, (size_t)k->n_in, k->in_values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -245,6 +296,15 @@ int loop_setup(Loop *loop, int reset, int tolerance_defined, double tolerance, d
         k->message_status = 0;
         if (!k->c) {
             show(k, start);
+            continue;
+        }
+        if (k->version == 3) {   /* the experiment goes to fmi3EnterInitializationMode */
+            int s = reset ? (int)k->reset3(k->c) : 0;
+            k->tolerance_defined = tolerance_defined;
+            k->tolerance = tolerance;
+            k->start = start;
+            if (s > fmi2Warning)
+                return FAILED(i, s);
             continue;
         }
         fmi2Status s = reset ? k->reset(k->c) : fmi2OK;
@@ -261,7 +321,7 @@ int loop_set(Loop *loop, int i, const unsigned *vr, const double *values, int n)
     Component *k = &loop->comp[i];
     if (!k->c)
         return 0;
-    fmi2Status s = k->set(k->c, vr, (size_t)n, values);
+    int s = set_values(k, vr, (size_t)n, values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -273,7 +333,7 @@ int loop_get(Loop *loop, int i, const unsigned *vr, double *values, int n)
             values[j] = vr[j] < (unsigned)k->n_columns ? k->shown[vr[j]] : 0.0;
         return 0;
     }
-    fmi2Status s = k->get(k->c, vr, (size_t)n, values);
+    int s = get_values(k, vr, (size_t)n, values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -286,7 +346,8 @@ int loop_initialize(Loop *loop, int gauss_seidel)
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
         if (k->c) {
-            fmi2Status s = k->enter(k->c);
+            int s = k->version == 3 ? (int)k->enter3(k->c, k->tolerance_defined, k->tolerance, k->start, fmi3False, 0.0)
+                                    : (int)k->enter(k->c);
             if (s > fmi2Warning)
                 return FAILED(i, s);
         }
@@ -301,7 +362,7 @@ int loop_initialize(Loop *loop, int gauss_seidel)
                 return r;
         }
         if (k->c) {
-            fmi2Status s = k->exit_(k->c);
+            int s = k->version == 3 ? (int)k->exit3(k->c) : (int)k->exit_(k->c);
             if (s > fmi2Warning)
                 return FAILED(i, s);
         }
@@ -323,13 +384,21 @@ static int do_step(Loop *loop, int i, double t, double h)
 {
     Component *k = &loop->comp[i];
     double t0;
-    fmi2Status s;
+    int s;
     if (!k->c) {
         show(k, t + h);
         return 0;
     }
     t0 = now();
-    s = k->step(k->c, t, h, fmi2True);
+    if (k->version == 3) {
+        fmi3Boolean event = fmi3False, end = fmi3False, early = fmi3False;
+        double reached = t;
+        s = (int)k->step3(k->c, t, h, fmi3True, &event, &end, &early, &reached);
+        if (s <= fmi2Warning && end)
+            s = fmi2Discard;   /* the FMU asks to end the run: a refused step */
+    } else {
+        s = (int)k->step(k->c, t, h, fmi2True);
+    }
     k->step_time += now() - t0;
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
@@ -383,9 +452,11 @@ int loop_values(Loop *loop, double *out, int n)
 
 int loop_terminate(Loop *loop)
 {
-    for (int i = 0; i < loop->n; i++)
-        if (loop->comp[i].c)
-            loop->comp[i].terminate(loop->comp[i].c);
+    for (int i = 0; i < loop->n; i++) {
+        Component *k = &loop->comp[i];
+        if (k->c)
+            k->version == 3 ? (void)k->terminate3(k->c) : (void)k->terminate(k->c);
+    }
     return 0;
 }
 
