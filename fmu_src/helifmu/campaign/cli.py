@@ -59,13 +59,6 @@ def check(spec: Spec) -> dict:
             "tolerance": spec.tolerance, "stop_time": spec.stop_time, "timeout": spec.timeout, "references": texts}
 
 
-def _reference_names(spec: Spec) -> list[str]:
-    """How the ``reference`` column names each references file: as the spec writes it."""
-    import tomllib
-
-    return list(tomllib.loads(spec.path.read_text()).get("references", []))
-
-
 def chunks(runs: list, n_workers: int, per_run_s: float) -> list[list]:
     """The runs cut into chunks of about a quarter of a second (and at least eight chunks per
     worker while there are enough runs), runs of one reference together."""
@@ -120,7 +113,7 @@ def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler
     from .worker import run_chunk
 
     settings = check(spec)
-    names = _reference_names(spec)
+    names = list(spec.reference_names)
     journal = Journal(output, resume)
     done = journal.done()
     todo = [(k, r, spec.sample(k)) for k, r in spec.runs() if (k, names[r] if r >= 0 else "") not in done]

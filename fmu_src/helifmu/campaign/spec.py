@@ -66,6 +66,7 @@ class Spec:
     samples: int = 1
     seed: int = 0
     references: tuple[Path, ...] = ()
+    reference_names: tuple[str, ...] = ()   # the references as the spec writes them (the column's values)
     parameter_set: str | None = None
     timeout: float = 600.0
     tolerance: float | None = None
@@ -188,6 +189,7 @@ def read_spec(path) -> Spec:
     return Spec(path=path, ssp=ssp, stop_time=_number("stop_time", data["stop_time"], positive=True),
                 step_size=_number("step_size", data.get("step_size", 0.01), positive=True), ordering=ordering,
                 samples=data.get("samples", 1), seed=data.get("seed", 0), references=references,
+                reference_names=tuple(refs),
                 parameter_set=parameter_set, timeout=_number("timeout", data.get("timeout", 600.0), positive=True),
                 tolerance=_number("tolerance", data["tolerance"], positive=True) if "tolerance" in data else None,
                 vary=tuple(_variation(name, table) for name, table in vary.items()))

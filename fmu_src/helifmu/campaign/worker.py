@@ -60,6 +60,7 @@ class Session:
                       for n, src in self.master.system.components.items()]
         names = [f"{c.name}.{o}" for c in self.comps for o in c.outputs]
         self.recorded = [n for n in RECORDED if n in names]
+        self.recorded_index = [names.index(n) for n in self.recorded]   # in the loop's values
         self.player = next((i for i, c in enumerate(self.comps) if c.name == "References"), None)
         self.tables = [read_table(p, self.comps[self.player].md) for p in self.references] \
             if self.references and self.player is not None else []
@@ -108,9 +109,7 @@ class Session:
                 loop.set(i, [vr], [value])
             loop.initialize(s["ordering"] == "gauss-seidel")
             limits = self.limits()
-            everything = loop.values()
-            names = [f"{c.name}.{o}" for c in self.comps for o in c.outputs]
-            rows[0] = [everything[names.index(n)] for n in self.recorded]
+            rows[0] = loop.values()[self.recorded_index]
             try:
                 done = loop.run(start, h, 0, n_steps, s["ordering"] == "gauss-seidel", True,
                                 deadline=loop.clock() + s["timeout"], rows=rows[1:])
