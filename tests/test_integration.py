@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
+from helifmu.fmi.build import FMI_HEADERS
+
 
 FMPY = [str(Path(sys.executable).with_name("fmpy"))]  # the console script, as from the shell
 
@@ -64,27 +66,71 @@ def _libpython() -> str:
     return os.path.join(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY"))
 
 
+def _loaded_libpython(stderr: str) -> list[str]:
+    """The libpythons the dynamic linker opened (LD_DEBUG=files)."""
+    return re.findall(r"opening file=(\S*libpython[^\s\[]*)", stderr)
+
+
 def test_c_host_without_python(helicopter_fmu, c_host, tmp_path):
-    """A C program that does not link Python runs the FMU with libpython preloaded, from a
-    bare environment (the README's command): the runtime starts the interpreter and finds
-    its standard library beside the loaded libpython, no PYTHONHOME needed."""
+    """A C program that does not link Python runs the Python FMU from a bare environment,
+    nothing preloaded, nothing set: the binary loads the libpython of the interpreter it was
+    built with, starts it and finds its standard library beside it."""
     nm = subprocess.run(["nm", "-D", "--undefined-only", str(c_host.exe)], capture_output=True, text=True)
     assert "Py" not in nm.stdout
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython()}
+    env = {"PATH": "/usr/bin:/bin", "LD_DEBUG": "files"}
     r = c_host.run(helicopter_fmu, tmp_path / "fmu", env)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 0, r.stderr[-2000:]
     t, q3, u3 = map(float, r.stdout.split("\n")[0].split())
     assert t == pytest.approx(1.0) and q3 == pytest.approx(10 - 9.81 / 2, abs=1e-9)
     assert u3 == pytest.approx(-9.81, abs=1e-9)
     assert "bad step status 3" in r.stdout  # fmi2Error
     assert "communicationStepSize" in r.stderr
+    assert _loaded_libpython(r.stderr) == [str(Path(_libpython()).resolve().with_name(
+        sysconfig.get_config_var("INSTSONAME")))], _loaded_libpython(r.stderr)
     # A PYTHONHOME without a standard library is refused at fmi2Instantiate, not an abort.
-    r = c_host.run(helicopter_fmu, tmp_path / "fmu3", {**env, "PYTHONHOME": str(tmp_path)})
+    r = c_host.run(helicopter_fmu, tmp_path / "fmu3", {"PATH": "/usr/bin:/bin", "PYTHONHOME": str(tmp_path)})
     assert r.returncode == 3 and "has no standard library of Python" in r.stderr, r.stderr
-    # Without the preload the binary cannot resolve Python's symbols: the host's dlopen fails.
-    env.pop("LD_PRELOAD")
-    r = c_host.run(helicopter_fmu, tmp_path / "fmu2", env)
-    assert r.returncode != 0 and "Py" in r.stderr
+
+
+def _without_recorded_python(fmu: Path, out: Path) -> Path:
+    """*fmu* with its linux64 binary rebuilt from its sources/ as on a machine where the
+    interpreter it was built with is gone (PY_LIBRARY a path that does not exist)."""
+    import zipfile
+
+    work = out.parent / f"{out.stem}_src"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(work)
+    model_h = work / "sources" / "model.h"
+    text = re.sub(r'#define PY_LIBRARY "[^"]*"', '#define PY_LIBRARY "/nonexistent/lib/libpython3.11.so.1.0"',
+                  model_h.read_text())
+    model_h.write_text(text)
+    identifier = read_model_description(str(fmu)).coSimulation.modelIdentifier
+    subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", f"-I{FMI_HEADERS}", f"-I{work / 'sources'}",
+                    str(work / "sources" / "fmi2.c"), "-o", str(work / "binaries" / "linux64" / f"{identifier}.so"),
+                    "-lm", "-ldl", "-lpthread"], check=True)
+    with zipfile.ZipFile(out, "w") as z:
+        for p in sorted(work.rglob("*")):
+            if p.is_file():
+                z.write(p, p.relative_to(work).as_posix())
+    return out
+
+
+def test_c_host_finds_python_where_the_builds_is_gone(helicopter_fmu, c_host, tmp_path):
+    """Where the build's interpreter is gone, the binary takes the libpython under PYTHONHOME,
+    else one on the library path (the system's), and runs the same."""
+    fmu = _without_recorded_python(helicopter_fmu, tmp_path / "moved.fmu")
+    home = sysconfig.get_config_var("prefix")
+    r = c_host.run(fmu, tmp_path / "home", {"PATH": "/usr/bin:/bin", "PYTHONHOME": home, "LD_DEBUG": "files"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert _loaded_libpython(r.stderr)[-1].startswith(home), _loaded_libpython(r.stderr)
+    system = [p for p in ("/lib/x86_64-linux-gnu", "/usr/lib/x86_64-linux-gnu", "/usr/lib", "/usr/local/lib")
+              if list(Path(p).glob("libpython3.1*.so.1.0"))]
+    if not system:
+        pytest.skip("no system libpython on the library path of this machine")
+    r = c_host.run(fmu, tmp_path / "system", {"PATH": "/usr/bin:/bin", "LD_DEBUG": "files"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert float(r.stdout.split()[1]) == pytest.approx(10 - 9.81 / 2, abs=1e-9)
+    assert "/nonexistent/" not in _loaded_libpython(r.stderr)[-1]
 
 
 @pytest.mark.parametrize("kind", ["", "native/"])
@@ -92,7 +138,7 @@ def test_c_host_threads_each_with_an_instance(built, kind, c_host, tmp_path):
     """Four threads of a host that is not Python, each running its own instance at the same
     time: the Python FMU takes the interpreter's lock for every call (the runtime started
     the interpreter in the first fmi2Instantiate and released the lock)."""
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "THREADS": "4"}
+    env = {"PATH": "/usr/bin:/bin", "THREADS": "4"}
     r = c_host.run(built[f"{kind}Helicopter"], tmp_path / "fmu", env)
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [line.split() for line in r.stdout.splitlines()]
@@ -106,7 +152,7 @@ def test_c_host_threads_each_with_an_instance(built, kind, c_host, tmp_path):
 def test_c_host_exits_without_memory_errors(helicopter_fmu, c_host, tmp_path):
     """The runtime started the interpreter in a host that is not Python: valgrind finds no
     invalid access in the FMU's binary, to the exit of the process."""
-    env = {"PATH": "/usr/bin:/bin", "LD_PRELOAD": _libpython(), "PYTHONMALLOC": "malloc"}
+    env = {"PATH": "/usr/bin:/bin", "PYTHONMALLOC": "malloc"}
     r = c_host.run(helicopter_fmu, tmp_path / "fmu", env,
                    prefix=["valgrind", "--leak-check=no", "--num-callers=30"], timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -168,11 +214,11 @@ fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
 fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 
-def test_binaries_export_fmi2_and_import_only_the_stable_python_abi(helicopter_fmu, tmp_path):
+def test_binaries_export_fmi2_and_link_no_python(helicopter_fmu, tmp_path):
     """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the binary (the
-    project's runtime, no pythonfmu) exports every FMI 2.0 co-simulation function and needs
-    of Python only the functions of runtime/pyapi.h: on Linux from the process, on Windows
-    from python3.dll, the stable ABI of any Python 3."""
+    project's runtime, no pythonfmu) exports every FMI 2.0 co-simulation function and links
+    no Python: it looks up the functions of runtime/pyapi.h (the stable ABI) at run time, in
+    the process or in the libpython / python3.dll it loads."""
     import zipfile
 
     from helifmu.runtime.build import python_names
@@ -185,7 +231,9 @@ def test_binaries_export_fmi2_and_import_only_the_stable_python_abi(helicopter_f
     assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm.splitlines()}
     undefined = subprocess.run(["nm", "-D", "--undefined-only", lib], capture_output=True, text=True).stdout
     python = {line.split()[-1] for line in undefined.splitlines() if line.split()[-1].startswith("Py")}
-    assert python == set(python_names()), python
+    assert not python, python
+    binary = (tmp_path / "binaries/linux64/Helicopter.so").read_bytes()
+    assert len(python_names()) >= 20 and all(name.encode() + b"\0" in binary for name in python_names())
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None:
         assert not os.environ.get("CI"), "CI must install MinGW-w64 (see .ci/run)"
@@ -194,7 +242,7 @@ def test_binaries_export_fmi2_and_import_only_the_stable_python_abi(helicopter_f
                           capture_output=True, text=True, check=True).stdout
     assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
     imported = {line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line}
-    assert imported == {"kernel32.dll", "msvcrt.dll", "python3.dll"}, imported
+    assert imported == {"kernel32.dll", "msvcrt.dll"}, imported
 
 
 def test_repeated_simulations_in_one_process(helicopter_fmu):

@@ -3,8 +3,21 @@
 An ``.ssp`` is a zip with ``SystemStructure.ssd`` (components, connectors, connections,
 parameter bindings, default experiment) and ``resources/`` (the FMUs and the ``.ssv``
 parameter sets). Connections are made by name: every input is connected to the output of
-the same name of another component ("Helicopter.q1 -> Controller.q1"). Parameter values in
-``.ssv`` files are named ``Component.variable``.
+the same name of another component ("Helicopter.q1 -> Controller.q1").
+
+Parameter sets are written twice over, for two kinds of reader (README, "The same SSP in
+other masters"):
+
+- ``resources/<set>.ssv``, every set, values named ``Component.variable``: what
+  ``helifmu-loop --parameter-set``, the campaigns and fmpy's ``read_ssv`` take;
+- the bound set inline in each component's ``ParameterBinding``, values named as the FMU
+  names them: the one form that OMSimulator, libcosim and ecos all apply (libcosim ignores a
+  binding on the system and the ``prefix`` attribute; ecos applies a component's binding when
+  asked for the set by name; OMSimulator and libcosim take only one binding per component).
+
+The system also carries OpenModelica's annotations (``org.openmodelica``: the fixed-step
+master, its step and tolerance), without which OMSimulator refuses the system; SSP 1.0 lets
+every tool ignore an annotation it does not know.
 """
 from __future__ import annotations
 
@@ -19,7 +32,10 @@ from fmpy import read_model_description
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV)):
+#: OMSimulator's namespace for its annotations (the URI it writes itself).
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+OMS_ANNOTATION = "org.openmodelica"
+for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("oms", OMS)):
     ET.register_namespace(_prefix, _uri)
 
 
@@ -69,7 +85,7 @@ def connect_by_name(fmus: dict[str, Path]) -> list[Connection]:
     return connections
 
 
-def _ssv(name: str, values: dict[str, float], units: dict[str, str]) -> bytes:
+def _parameter_set(name: str, values: dict[str, float], units: dict[str, str]) -> ET.Element:
     root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=name)
     params = ET.SubElement(root, _q(SSV, "Parameters"))
     for pname, value in values.items():
@@ -78,7 +94,24 @@ def _ssv(name: str, values: dict[str, float], units: dict[str, str]) -> bytes:
         if units.get(pname):
             attrs["unit"] = units[pname]
         ET.SubElement(p, _q(SSV, "Real"), attrs)
-    return _pretty(root)
+    return root
+
+
+def _oms_annotation(parent: ET.Element, information: dict[str, str] | None, master: dict[str, str] | None) -> None:
+    """``<ssd:Annotations>`` with OMSimulator's ``oms:SimulationInformation`` (and in it the
+    fixed-step master) under *parent*."""
+    annotations = ET.SubElement(parent, _q(SSD, "Annotations"))
+    annotation = ET.SubElement(annotations, _q(SSC, "Annotation"), type=OMS_ANNOTATION)
+    info = ET.SubElement(ET.SubElement(annotation, _q(OMS, "Annotations")), _q(OMS, "SimulationInformation"),
+                         information or {})
+    if master is not None:
+        ET.SubElement(info, _q(OMS, "FixedStepMaster"), master)
+
+
+def _bound_values(values: dict[str, float], component: str) -> dict[str, float]:
+    """The values of a set that are *component*'s, under the FMU's own names."""
+    prefix = f"{component}."
+    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
 
 
 def _pretty(root) -> bytes:
@@ -86,10 +119,11 @@ def _pretty(root) -> bytes:
 
 
 def write_ssp(path: Path, name: str, fmus: dict[str, Path], parameter_sets: dict[str, dict[str, float]],
-              default_set: str, stop_time: float, step_size: float) -> Path:
+              default_set: str, stop_time: float, step_size: float, tolerance: float = 1e-6) -> Path:
     """Write an SSP 1.0 archive with *fmus* (in this order: the Gauss–Seidel order of
-    :mod:`helifmu.master`), connections by name and the parameter sets; the system binds
-    *default_set*."""
+    :mod:`helifmu.master`), connections by name and the parameter sets; each component binds
+    its values of *default_set*. *step_size* and *tolerance* are OMSimulator's (its
+    fixed-step master)."""
     from .variables import UNITS
 
     descriptions = {c: read_model_description(str(f)) for c, f in fmus.items()}
@@ -97,8 +131,6 @@ def write_ssp(path: Path, name: str, fmus: dict[str, Path], parameter_sets: dict
     units_used = set()
     root = ET.Element(_q(SSD, "SystemStructureDescription"), version="1.0", name=name)
     system = ET.SubElement(root, _q(SSD, "System"), name=name)
-    bindings = ET.SubElement(system, _q(SSD, "ParameterBindings"))
-    ET.SubElement(bindings, _q(SSD, "ParameterBinding"), source=f"resources/{default_set}.ssv")
     elements = ET.SubElement(system, _q(SSD, "Elements"))
     var_units = {}
     for comp, md in descriptions.items():
@@ -112,48 +144,72 @@ def write_ssp(path: Path, name: str, fmus: dict[str, Path], parameter_sets: dict
                 ET.SubElement(c, _q(SSC, "Real"), {"unit": v.unit} if v.unit else {})
                 if v.unit:
                     units_used.add(v.unit)
+        bound = _bound_values(parameter_sets[default_set], comp)
+        if bound:
+            binding = ET.SubElement(ET.SubElement(el, _q(SSD, "ParameterBindings")), _q(SSD, "ParameterBinding"))
+            ET.SubElement(binding, _q(SSD, "ParameterValues")).append(
+                _parameter_set(default_set, bound, {k: var_units.get(f"{comp}.{k}") for k in bound}))
     conn_el = ET.SubElement(system, _q(SSD, "Connections"))
     for c in connections:
         ET.SubElement(conn_el, _q(SSD, "Connection"), startElement=c.start_element,
                       startConnector=c.start_connector, endElement=c.end_element,
                       endConnector=c.end_connector)
+    _oms_annotation(system, None, {"description": "oms-ma", "stepSize": repr(float(step_size)),
+                                   "relativeTolerance": repr(float(tolerance))})
     units = ET.SubElement(root, _q(SSD, "Units"))
     for u in sorted(units_used):
         ET.SubElement(ET.SubElement(units, _q(SSC, "Unit"), name=u), _q(SSC, "BaseUnit"),
                       {k: str(e) for k, e in UNITS[u].items()})
-    ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(float(stop_time)))
+    experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(float(stop_time)))
+    _oms_annotation(experiment, {"resultFile": f"{name}_res.mat"}, None)
     path = Path(path)
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", _pretty(root))
         for comp, fmu in fmus.items():
             z.write(fmu, f"resources/{comp}.fmu")
         for set_name, values in parameter_sets.items():
-            z.writestr(f"resources/{set_name}.ssv", _ssv(set_name, values, var_units))
+            z.writestr(f"resources/{set_name}.ssv", _pretty(_parameter_set(set_name, values, var_units)))
     return path
 
 
+def _values(parameter_set: ET.Element, prefix: str = "") -> dict[str, float]:
+    return {prefix + p.get("name"): float(p.find(_q(SSV, "Real")).get("value"))
+            for p in parameter_set.find(_q(SSV, "Parameters")).findall(_q(SSV, "Parameter"))}
+
+
+def _bindings(element: ET.Element):
+    return element.findall(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}")
+
+
 def read_ssp(path: Path) -> System:
-    """The components (in document order), connections, parameter sets (every ``.ssv`` in
-    ``resources/``) and the system's bound set of an SSP 1.0 archive."""
+    """The components (in document order), connections, parameter sets and the bound set of
+    an SSP 1.0 archive. The sets are every ``.ssv`` in ``resources/`` (values named
+    ``Component.variable``) and the sets bound inline on the components (named by their
+    ``ssv:ParameterSet``); the bound set is the components' (or, in an SSP of an older build,
+    the system's binding)."""
     with zipfile.ZipFile(path) as z:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
         system = root.find(_q(SSD, "System"))
-        components = {c.get("name"): c.get("source")
-                      for c in system.find(_q(SSD, "Elements")).findall(_q(SSD, "Component"))}
+        elements = system.find(_q(SSD, "Elements")).findall(_q(SSD, "Component"))
+        components = {c.get("name"): c.get("source") for c in elements}
         connections = [Connection(c.get("startElement"), c.get("startConnector"),
                                   c.get("endElement"), c.get("endConnector"))
                        for c in system.find(_q(SSD, "Connections")).findall(_q(SSD, "Connection"))]
-        sets = {}
-        for name in z.namelist():
-            if name.endswith(".ssv"):
-                pset = ET.fromstring(z.read(name))
-                sets[Path(name).stem] = {
-                    p.get("name"): float(p.find(_q(SSV, "Real")).get("value"))
-                    for p in pset.find(_q(SSV, "Parameters")).findall(_q(SSV, "Parameter"))}
+        sets = {Path(name).stem: _values(ET.fromstring(z.read(name)))
+                for name in z.namelist() if name.endswith(".ssv")}
         default = None
-        binding = system.find(f"{_q(SSD, 'ParameterBindings')}/{_q(SSD, 'ParameterBinding')}")
-        if binding is not None and binding.get("source"):
-            default = Path(binding.get("source")).stem
+        for binding in _bindings(system):
+            if binding.get("source"):
+                default = Path(binding.get("source")).stem
+        inline: dict[str, dict[str, float]] = {}
+        for component in elements:
+            for binding in _bindings(component):
+                pset = binding.find(f"{_q(SSD, 'ParameterValues')}/{_q(SSV, 'ParameterSet')}")
+                if pset is not None:
+                    default = pset.get("name")
+                    inline.setdefault(default, {}).update(_values(pset, f"{component.get('name')}."))
+        for name, values in inline.items():
+            sets[name] = {**values, **sets.get(name, {})}
         exp = root.find(_q(SSD, "DefaultExperiment"))
         start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
         stop = float(exp.get("stopTime")) if exp is not None and exp.get("stopTime") else None

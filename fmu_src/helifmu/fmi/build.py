@@ -10,7 +10,6 @@ importable, and FMUs of different builds load side by side), the native twin int
 from __future__ import annotations
 
 import argparse
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -56,7 +55,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
     """Build the FMUs of the models *names* (default: all) in *kinds* into *out_dir*, and the
     loops' SSPs whose FMUs are all there."""
     from ..equations import DERIVATIONS_BUILT, load
-    from ..runtime.build import build_fmu
+    from ..runtime.build import build_fmu, find_compilers
 
     from .hooks import read_references
 
@@ -66,7 +65,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
         read_references(data["references"])   # errors name the user's file, before any build
     for derivation in DERIVATIONS_BUILT:  # generated (or taken from the cache) before bundling
         load(derivation)
-    compilers = {"win64": shutil.which("x86_64-w64-mingw32-gcc")}
+    compilers = find_compilers()
     built = []
     with tempfile.TemporaryDirectory(prefix="helifmu_build_") as tmp:
         for name in names:
@@ -110,6 +109,10 @@ def _main(argv) -> int:
         return 0
     if not args.references.is_file():
         raise UserError(f"--references {args.references}: no such file")
+    from ..runtime.build import find_compilers, left_out
+
+    for line in left_out(find_compilers()):
+        print(f"build_fmu.py: {line}")
     try:
         built = build_all(args.out, args.models, {"references": args.references})
     except ValueError as e:   # a bad data file, named with its line

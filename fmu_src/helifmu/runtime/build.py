@@ -30,8 +30,40 @@ _PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
 
 
 def python_names() -> list[str]:
-    """The functions of CPython's stable ABI that ``pyapi.h`` declares."""
-    return re.findall(r"^PYAPI [^(]*?\b(\w+)\(", (HERE / "pyapi.h").read_text(), re.M)
+    """The functions of CPython's stable ABI that ``pyapi.h`` looks up."""
+    return re.findall(r"^\s*F\([^,]+, (\w+), ", (HERE / "pyapi.h").read_text(), re.M)
+
+
+def python_library() -> str:
+    """The shared libpython of the interpreter that builds (a Python FMU's first choice when
+    its host has no Python), or "" when that interpreter has none (built without
+    ``--enable-shared``)."""
+    import sysconfig
+
+    libdir, name = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    if not (sysconfig.get_config_var("Py_ENABLE_SHARED") and libdir and name):
+        return ""
+    path = Path(libdir) / name
+    return str(path) if path.is_file() else ""
+
+
+#: Where each platform's binaries come from: the command and the Debian package that has it.
+COMPILERS = {"linux64": ("cc", "gcc"), "win64": ("x86_64-w64-mingw32-gcc", "gcc-mingw-w64-x86-64")}
+
+
+def find_compilers() -> dict[str, str | None]:
+    """The C compiler of each platform of :data:`COMPILERS` (None where not installed; no
+    Linux binary from another system)."""
+    found = {platform: shutil.which(command) for platform, (command, _) in COMPILERS.items()}
+    if not sys.platform.startswith("linux"):
+        found["linux64"] = None
+    return found
+
+
+def left_out(compilers: dict) -> list[str]:
+    """One line per platform whose binaries a build with *compilers* leaves out, and why."""
+    return [f"no {platform} binaries in the FMUs: {command} is not installed (apt-get install {package})"
+            for platform, (command, package) in COMPILERS.items() if not compilers.get(platform)]
 
 
 def package_files() -> list[Path]:
@@ -72,7 +104,7 @@ def _header(model, kind: str, guid: str, data: dict) -> str:
     tolerance = DEFAULT_EXPERIMENT[3]
     table = model.table_of(kind)
     kind = "python" if kind == "python" else "native"   # the hooks: the FMI version does not matter
-    python = (model.hooks, source_tag(), model.hooks_class().n_internal) if kind == "python" else None
+    python = (model.hooks, source_tag(), model.hooks_class().n_internal, python_library()) if kind == "python" else None
     make = getattr(model_h, model.header)
     if model.header == "helicopter":
         return make(kind, model.name, guid, tolerance, python=python, table=table, **model.options)
@@ -83,36 +115,21 @@ def _header(model, kind: str, guid: str, data: dict) -> str:
     return make(kind, model.name, guid, tolerance, python=python, **model.options)
 
 
-def _python_import_library(work: Path, dlltool: str) -> Path:
-    """An import library of python3.dll (the stable ABI) for the functions of pyapi.h."""
-    definition = work / "python3.def"
-    definition.write_text("LIBRARY python3.dll\nEXPORTS\n" + "".join(f"    {n}\n" for n in python_names()))
-    lib = work / "libpython3.a"
-    subprocess.run([dlltool, "-d", str(definition), "-l", str(lib), "-D", "python3.dll"], check=True)
-    return lib
-
-
 def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: Path, compilers: dict,
                      version: int = 2) -> dict:
     """``{archive path: file}`` of the binaries of *name* compiled from *src* (FMI *version*)."""
     binaries = {}
     linux, windows = PLATFORMS[version]
     common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / RUNTIME[version][0])]
-    if sys.platform.startswith("linux") and shutil.which("cc"):
+    # a Python FMU links no Python: python.h finds CPython's functions at run time
+    if compilers.get("linux64"):
         out = work / f"{name}.so"
-        # a Python FMU leaves CPython's symbols to the process (a Python host, or a preloaded libpython)
-        subprocess.run(["cc", "-shared", "-fPIC", *common, "-o", str(out), "-lm", "-ldl", "-lpthread"], check=True)
+        subprocess.run([compilers["linux64"], "-shared", "-fPIC", *common, "-o", str(out), "-lm", "-ldl", "-lpthread"],
+                       check=True)
         binaries[f"binaries/{linux}/{name}.so"] = out
-    mingw = compilers.get("win64")
-    if mingw:
+    if compilers.get("win64"):
         out = work / f"{name}.dll"
-        libs = []
-        if kind == "python":
-            dlltool = shutil.which("x86_64-w64-mingw32-dlltool")
-            if not dlltool:
-                raise RuntimeError("MinGW-w64's dlltool is needed for the win64 binary of a Python FMU")
-            libs = [str(_python_import_library(work, dlltool))]
-        subprocess.run([mingw, "-shared", *common, "-o", str(out), "-static-libgcc", *libs], check=True)
+        subprocess.run([compilers["win64"], "-shared", *common, "-o", str(out), "-static-libgcc"], check=True)
         binaries[f"binaries/{windows}/{name}.dll"] = out
     return binaries
 

@@ -29,9 +29,10 @@ def _end(kind: str, hooks: str, python: tuple | None) -> list[str]:
     """The tail of model.h: the native hooks header, or the Python class's hooks."""
     if kind == "native":
         return [f'#include "{hooks}"', "", "#endif", ""]
-    cls, tag, n_internal = python
+    cls, tag, n_internal, library = python
     return [f"#define N_INTERNAL {n_internal}", f"#define PY_CLASS {c_string(cls)}",
-            f"#define PY_TAG {c_string(tag)}", '#include "python.h"', "", "#endif", ""]
+            f"#define PY_TAG {c_string(tag)}", f"#define PY_LIBRARY {c_string(library)}  /* the build's libpython */",
+            '#include "python.h"', "", "#endif", ""]
 
 
 def helicopter(kind: str, identifier: str, guid: str, tolerance: float, derivation: str = "kane", python=None,

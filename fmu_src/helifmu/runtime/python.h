@@ -10,10 +10,15 @@
  * exception is caught here, reported as an internal error with its type and text, and
  * cleared: it never reaches the host and never leaves the interpreter in an error state.
  *
- * The interpreter: the host's, when the host is a Python process (fmpy, ecospy, libcosimpy);
- * else it is started once per process, its home found beside the loaded libpython (or
- * PYTHONHOME), and the GIL released; every hook takes the GIL for its call
- * (PyGILState_Ensure), from whatever thread the host calls.
+ * Python itself (python_bind): the host's, when the process has it (fmpy, ecospy,
+ * libcosimpy, or a libpython loaded before the FMU); else the binary loads a libpython
+ * itself: on Linux the one of the interpreter the FMU was built with (PY_LIBRARY), then one
+ * under PYTHONHOME, beside a python3 on PATH, and on the library path; on Windows
+ * python3.dll (the stable ABI of any Python 3) likewise. When it finds none, fmi2Instantiate
+ * fails with one log line that says where it looked. The interpreter is then started once
+ * per process, its home found beside the loaded libpython (or PYTHONHOME), and the GIL
+ * released; every hook takes the GIL for its call (PyGILState_Ensure), from whatever thread
+ * the host calls.
  */
 #include "pyapi.h"
 #include "uri.h"
@@ -61,7 +66,159 @@ static const char BOOT[] =
     "    return getattr(importlib.import_module(name + '.fmi.hooks'), cls)(resources)\n";
 
 static PyObject *boot_load;       /* BOOT's load, once per process */
-static char python_error[600];    /* why the interpreter could not be had, if so */
+static char python_error[900];    /* why the interpreter could not be had, if so */
+
+#ifndef PY_LIBRARY
+#define PY_LIBRARY "" /* built from sources/ elsewhere: no interpreter recorded */
+#endif
+/* The Python 3 minor versions looked for, newest first (the project supports 3.11 on). */
+#define PY_MINOR_FIRST 11
+#define PY_MINOR_LAST 15
+
+/* Append "; <what>" to the list of places tried. */
+static void tried(char *list, size_t n, const char *what)
+{
+    size_t len = strlen(list);
+    if (len + 3 < n)
+        snprintf(list + len, n - len, "%s%s", len ? "; " : "", what);
+}
+
+#ifdef _WIN32
+static int python_resolve(HMODULE lib)
+{
+#define PYAPI_RESOLVE(ret, name, params) \
+    if ((name = (ret(*) params)(void (*)(void))GetProcAddress(lib, #name)) == NULL) return 0;
+    PYAPI_FUNCTIONS(PYAPI_RESOLVE)
+#undef PYAPI_RESOLVE
+    return 1;
+}
+
+static int python_try(const char *path, char *list, size_t n)
+{
+    HMODULE lib;
+    if (GetFileAttributesA(path) == INVALID_FILE_ATTRIBUTES) {
+        tried(list, n, path);
+        return 0;
+    }
+    lib = LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH); /* its python3XX.dll beside it */
+    if (lib && python_resolve(lib))
+        return 1;
+    tried(list, n, path);
+    return 0;
+}
+
+/* python3.dll or a python3XX.dll the host has loaded, else python3.dll under PYTHONHOME, on
+   the DLL search path (PATH), in the per-user and the all-users installations. */
+static int python_bind(char *msg, size_t n)
+{
+    char list[700] = "", path[MAX_PATH + 64], name[32];
+    const char *home = getenv("PYTHONHOME"), *local = getenv("LOCALAPPDATA"), *programs = getenv("ProgramFiles");
+    HMODULE lib = GetModuleHandleA("python3.dll");
+    for (int minor = PY_MINOR_LAST; !lib && minor >= PY_MINOR_FIRST; minor--) {
+        snprintf(name, sizeof name, "python3%d.dll", minor);
+        lib = GetModuleHandleA(name);
+    }
+    if (lib && python_resolve(lib))
+        return 1;
+    if (home && *home) {
+        snprintf(path, sizeof path, "%s\\python3.dll", home);
+        if (python_try(path, list, sizeof list))
+            return 1;
+    }
+    if ((lib = LoadLibraryA("python3.dll")) != NULL && python_resolve(lib))
+        return 1;
+    tried(list, sizeof list, "python3.dll on PATH");
+    for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
+        if (local && *local) {
+            snprintf(path, sizeof path, "%s\\Programs\\Python\\Python3%d\\python3.dll", local, minor);
+            if (python_try(path, list, sizeof list))
+                return 1;
+        }
+        if (programs && *programs) {
+            snprintf(path, sizeof path, "%s\\Python3%d\\python3.dll", programs, minor);
+            if (python_try(path, list, sizeof list))
+                return 1;
+        }
+    }
+    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no python3.dll in this process, tried %s; install "
+             "Python or set PYTHONHOME to its folder", PY_MINOR_FIRST, list);
+    return 0;
+}
+#else
+static int python_resolve(void *lib)
+{
+#define PYAPI_RESOLVE(ret, name, params) \
+    if ((name = (ret(*) params)dlsym(lib, #name)) == NULL) return 0;
+    PYAPI_FUNCTIONS(PYAPI_RESOLVE)
+#undef PYAPI_RESOLVE
+    return 1;
+}
+
+/* dlopen *path* (a file when it has a '/', else a name for the library path) globally, so
+   that the standard library's extension modules find Python's symbols. */
+static int python_try(const char *path, char *list, size_t n)
+{
+    void *lib;
+    if (strchr(path, '/') && access(path, R_OK) != 0) {
+        tried(list, n, path);
+        return 0;
+    }
+    lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    if (lib && python_resolve(lib))
+        return 1;
+    tried(list, n, path);
+    return 0;
+}
+
+/* libpython3.M.so.1.0 in *dir* for each minor version M. */
+static int python_try_dir(const char *dir, char *list, size_t n)
+{
+    char path[4200];
+    for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
+        snprintf(path, sizeof path, "%s/libpython3.%d.so.1.0", dir, minor);
+        if (access(path, R_OK) == 0)
+            return python_try(path, list, n);
+    }
+    snprintf(path, sizeof path, "%s/libpython3.*.so.1.0", dir);
+    tried(list, n, path);
+    return 0;
+}
+
+/* The process's Python, else the build's libpython, one under PYTHONHOME, beside each
+   python3 on PATH (its prefix's lib/), then by name on the library path. */
+static int python_bind(char *msg, size_t n)
+{
+    char list[700] = "", dir[4200], name[32];
+    const char *home = getenv("PYTHONHOME"), *path = getenv("PATH");
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") && python_resolve(RTLD_DEFAULT))
+        return 1;
+    if (PY_LIBRARY[0] && python_try(PY_LIBRARY, list, sizeof list))
+        return 1;
+    if (home && *home) {
+        snprintf(dir, sizeof dir, "%s/lib", home);
+        if (python_try_dir(dir, list, sizeof list))
+            return 1;
+    }
+    while (path && *path) {
+        size_t len = strcspn(path, ":");
+        snprintf(dir, sizeof dir, "%.*s/python3", (int)len, path);
+        if (len && access(dir, X_OK) == 0) {
+            snprintf(dir, sizeof dir, "%.*s/../lib", (int)len, path);
+            if (python_try_dir(dir, list, sizeof list))
+                return 1;
+        }
+        path += len + (path[len] == ':');
+    }
+    for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
+        snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
+        if (python_try(name, list, sizeof list))
+            return 1;
+    }
+    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no libpython in this process, tried %s; install "
+             "Python's shared library or set PYTHONHOME to its prefix", PY_MINOR_FIRST, list);
+    return 0;
+}
+#endif
 
 /* "<Type>: <text>" of the pending exception, which is cleared. */
 static void describe_exception(const char *what, char *msg, size_t n)
@@ -95,7 +252,7 @@ static int find_home(char *msg, size_t n)
     Dl_info info;
     void (*set_home)(const wchar_t *);
     size_t len;
-    if (!dladdr((void *)&Py_IsInitialized, &info) || !info.dli_fname)
+    if (!dladdr((void *)Py_IsInitialized, &info) || !info.dli_fname)
         return 1; /* not from a shared library: leave it to Python */
     base = strrchr(info.dli_fname, '/');
     base = base ? base + 1 : info.dli_fname;
@@ -150,6 +307,8 @@ static void start_python(void)
     for (const char *p = BOOT; *p; p++)
         hash = hash * 33u + (unsigned char)*p;
     snprintf(name, sizeof name, "_helifmu_boot_%08lx", hash & 0xffffffffUL);
+    if (!python_bind(python_error, sizeof python_error))
+        return;
     if (!Py_IsInitialized()) {
 #ifndef _WIN32
         if (!find_home(python_error, sizeof python_error))
