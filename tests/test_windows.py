@@ -88,3 +88,23 @@ def test_the_win64_dll_runs_as_the_linux64_library(built, model, hosts, tmp_path
     np.testing.assert_allclose(after_w, after_l, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(after_l, linux, rtol=1e-9, atol=1e-9)   # 100 + 50 steps are the 150
     assert t_aw == t_al == pytest.approx(1.5)
+
+
+def test_the_python_fmus_win64_dll_loads_without_python_and_says_where_it_looked(built, hosts, tmp_path):
+    """The Python Helicopter's win64 DLL links no Python: under Wine, where no Python is
+    installed, it loads, and fmi2Instantiate fails with one log line naming every place it
+    looked for python3.dll (PYTHONHOME first)."""
+    if hosts["version"] != 2:
+        pytest.skip("the Python FMUs are FMI 2.0")
+    fmu = built["Helicopter"]
+    unzip = Path(extract(str(fmu), unzipdir=str(tmp_path / "fmu")))
+    md = read_model_description(str(fmu))
+    env = {**hosts["env"], "PYTHONHOME": "C:\\NoPython"}
+    r = subprocess.run([*hosts["wine"], str(unzip), md.coSimulation.modelIdentifier, md.guid, "10", "0.01"],
+                       capture_output=True, text=True, timeout=180, env=env)
+    assert r.returncode == 3 and "instantiation failed" in r.stderr, (r.stdout, r.stderr)
+    lines = [line for line in r.stderr.splitlines() if "python3.dll" in line]
+    assert len(lines) == 1, r.stderr
+    for place in ("cannot load Python 3 (3.11 or later)", "C:\\NoPython\\python3.dll", "python3.dll on PATH",
+                  "\\Programs\\Python\\Python313\\python3.dll", "install Python or set PYTHONHOME"):
+        assert place in lines[0], lines[0]

@@ -39,21 +39,26 @@ def loop_parameter_sets() -> dict[str, dict[str, float]]:
     return sets
 
 
-def build_loop_ssp(out_dir: Path, plant: str = "Helicopter") -> Path:
-    """``HelicopterLoop.ssp`` (or ``HelicopterLoopNE.ssp`` with the Newton–Euler plant): the
-    three FMUs of *out_dir*, connected by name; the plant's component is always named
-    ``Helicopter``."""
+def build_loop_ssp(fmu_dir: Path, plant: str = "Helicopter", parameter_set: str = "nominal",
+                   out_dir: Path | None = None) -> Path:
+    """``HelicopterLoop.ssp`` (or ``HelicopterLoopNE.ssp`` with the Newton–Euler plant) in
+    *out_dir* (default *fmu_dir*): the three FMUs of *fmu_dir*, connected by name, binding
+    *parameter_set*; the plant's component is always named ``Helicopter``."""
     from ..ssp import write_ssp
 
-    fmus = {n: Path(out_dir) / f"{plant if n == 'Helicopter' else n}.fmu" for n in LOOP}
+    sets = loop_parameter_sets()
+    if parameter_set not in sets:
+        raise ValueError(f"parameter set {parameter_set!r}: choose from {', '.join(sets)}")
+    fmus = {n: Path(fmu_dir) / f"{plant if n == 'Helicopter' else n}.fmu" for n in LOOP}
     name = "HelicopterLoop" + plant[len("Helicopter"):]
-    return write_ssp(Path(out_dir) / f"{name}.ssp", name, fmus, loop_parameter_sets(),
-                     default_set="nominal", stop_time=60.0, step_size=0.01)
+    return write_ssp(Path(out_dir or fmu_dir) / f"{name}.ssp", name, fmus, sets,
+                     default_set=parameter_set, stop_time=60.0, step_size=0.01)
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python", "native", "fmi3")) -> list[Path]:
+def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python", "native", "fmi3"),
+              parameter_set: str = "nominal") -> list[Path]:
     """Build the FMUs of the models *names* (default: all) in *kinds* into *out_dir*, and the
-    loops' SSPs whose FMUs are all there."""
+    loops' SSPs whose FMUs are all there, binding *parameter_set*."""
     from ..equations import DERIVATIONS_BUILT, load
     from ..runtime.build import build_fmu, find_compilers
 
@@ -77,7 +82,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
     for folder, plant in ((out_dir, "Helicopter"), (out_dir, "HelicopterNE"), (Path(out_dir) / "native", "Helicopter"),
                           (Path(out_dir) / "fmi3", "Helicopter")):
         if all((Path(folder) / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
-            built.append(build_loop_ssp(folder, plant))
+            built.append(build_loop_ssp(folder, plant, parameter_set))
     return built
 
 
@@ -97,6 +102,9 @@ def _main(argv) -> int:
                         help="reference CSV for References.fmu: a header time,q1_ref,q2_ref,q3_ref,q6_ref, then "
                              "rows of numbers, the first at time 0, the times increasing; each row holds "
                              "from its time on (lines starting with # are comments)")
+    parser.add_argument("--parameter-set", default="nominal", choices=list(loop_parameter_sets()),
+                        help="the parameter set the SSPs bind: what OMSimulator, libcosim and ecos apply (every set "
+                             "is in each SSP for helifmu-loop --parameter-set)")
     parser.add_argument("--list", action="store_true", help="list the models and their kinds and exit")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = parser.parse_args(argv)
@@ -114,7 +122,7 @@ def _main(argv) -> int:
     for line in left_out(find_compilers()):
         print(f"build_fmu.py: {line}")
     try:
-        built = build_all(args.out, args.models, {"references": args.references})
+        built = build_all(args.out, args.models, {"references": args.references}, parameter_set=args.parameter_set)
     except ValueError as e:   # a bad data file, named with its line
         raise UserError(str(e)) from None
     for fmu in built:

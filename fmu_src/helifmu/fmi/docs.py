@@ -117,12 +117,14 @@ def sections_for(model: str):
 
 #: What a host needs, by kind of FMU.
 HOST = {
-    "python": """<p>This FMU runs Python code: the host needs a Python 3 interpreter (standard library
-only). A host that is itself a Python process (fmpy, ecospy, libcosimpy) needs nothing more. Any
-other host must load libpython before the FMU (on Linux:
-<code>LD_PRELOAD=/path/to/libpython3.X.so</code>); the FMU then finds that Python's standard
-library beside it (or through <code>PYTHONHOME</code>). On Windows <code>python3.dll</code> must be
-on <code>PATH</code>.</p>""",
+    "python": """<p>This FMU runs Python code: the machine needs a Python 3 interpreter, 3.11 or
+later, with its shared library (standard library only). A host that is itself a Python process
+(fmpy, ecospy, libcosimpy) lends its own. Any other host (OMSimulator, fmusim, Simulink) needs
+nothing set: the binary loads a libpython itself, the one of the interpreter it was built with,
+else one under <code>PYTHONHOME</code>, beside a <code>python3</code> on <code>PATH</code> or on
+the library path; on Windows <code>python3.dll</code> of an installed Python (or under
+<code>PYTHONHOME</code>). Where it finds none, instantiation fails with one log line that says
+where it looked.</p>""",
     "native": """<p>None: the binaries are C99 and need no Python; <code>sources/</code> builds
 them for another platform.</p>""",
     "fmi3": """<p>An FMI 3.0 importer; nothing else: the binaries are C99 and need no Python;
