@@ -44,17 +44,19 @@ def wine_prefix(tmp_path_factory):
     return {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wine") / "prefix"), "WINEDEBUG": "-all"}
 
 
-@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
-def hosts(request, tmp_path_factory, wine_prefix):
+def _compile_hosts(folder: Path, version: int) -> dict:
     """fmu_run of an FMI version for linux64 (cc) and win64 (MinGW-w64)."""
-    version = request.param
-    folder = tmp_path_factory.mktemp(f"fmu_run{version}")
     src = str(REPO / "tests" / "c_host" / "fmu_run.c")
     flags = ["-std=c99", "-O2", f"-I{FMI_HEADERS}", f"-DFMI_VERSION={version}", src]
     subprocess.run(["cc", *flags, "-o", str(folder / "fmu_run"), "-ldl"], check=True)
     subprocess.run([MINGW, *flags, "-o", str(folder / "fmu_run.exe"), "-static-libgcc"], check=True)
-    return {"linux": [str(folder / "fmu_run")], "wine": [WINE, str(folder / "fmu_run.exe")], "env": wine_prefix,
+    return {"linux": [str(folder / "fmu_run")], "wine": [WINE, str(folder / "fmu_run.exe")],
             "version": version, "kind": "native" if version == 2 else "fmi3"}
+
+
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def hosts(request, tmp_path_factory, wine_prefix):
+    return {**_compile_hosts(tmp_path_factory.mktemp(f"fmu_run{request.param}"), request.param), "env": wine_prefix}
 
 
 def _run(hosts, platform, fmu, unzip, steps, values, outputs, env=None):
@@ -90,12 +92,12 @@ def test_the_win64_dll_runs_as_the_linux64_library(built, model, hosts, tmp_path
     assert t_aw == t_al == pytest.approx(1.5)
 
 
-def test_the_python_fmus_win64_dll_loads_without_python_and_says_where_it_looked(built, hosts, tmp_path):
+def test_the_python_fmus_win64_dll_loads_without_python_and_says_where_it_looked(built, wine_prefix, tmp_path):
     """The Python Helicopter's win64 DLL links no Python: under Wine, where no Python is
     installed, it loads, and fmi2Instantiate fails with one log line naming every place it
     looked for python3.dll (PYTHONHOME first)."""
-    if hosts["version"] != 2:
-        pytest.skip("the Python FMUs are FMI 2.0")
+    (tmp_path / "host").mkdir()
+    hosts = {**_compile_hosts(tmp_path / "host", 2), "env": wine_prefix}
     fmu = built["Helicopter"]
     unzip = Path(extract(str(fmu), unzipdir=str(tmp_path / "fmu")))
     md = read_model_description(str(fmu))

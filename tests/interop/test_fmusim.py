@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import REPO, STATES, read_csv, reference_experiment, run_tool
+from .tools import REPO, STATES, read_csv, reference_experiment, run_tool
 
 CASES = [("Helicopter", "cs"), ("HelicopterNE", "cs"), ("native/Helicopter", "cs"), ("native/Helicopter", "me"),
          ("fmi3/Helicopter", "cs"), ("fmi3/Helicopter", "me")]

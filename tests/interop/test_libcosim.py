@@ -14,7 +14,7 @@ import pytest
 from helifmu.fmi.build import build_loop_ssp
 from helifmu.master import Master
 
-from conftest import BARE_ENV, STATES
+from .tools import BARE_ENV, STATES
 
 pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (the test extra installs it)")
 

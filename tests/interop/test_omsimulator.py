@@ -9,7 +9,7 @@ import pytest
 from helifmu.fmi.build import build_loop_ssp
 from helifmu.master import Master
 
-from conftest import STATES, read_csv, run_tool
+from .tools import STATES, read_csv, run_tool
 
 SSPS = ["HelicopterLoop", "HelicopterLoopNE", "native/HelicopterLoop", "fmi3/HelicopterLoop"]
 STOP = 60.0

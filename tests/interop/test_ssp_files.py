@@ -16,7 +16,7 @@ from lxml import etree
 from helifmu.fmi.build import build_loop_ssp
 from helifmu.master import Master
 
-from conftest import STATES
+from .tools import STATES
 
 SCHEMAS = Path(fmpy.ssp.__file__).parent / "schema"
 SSPS = ["HelicopterLoop", "HelicopterLoopNE", "native/HelicopterLoop", "fmi3/HelicopterLoop"]
