@@ -210,9 +210,9 @@ def test_instantiate_with_any_location_guid_or_type(built, unzipped, key, tmp_pa
     rest is refused with a message (NULL, no message possible, for NULL callbacks); nothing
     crashes. A native FMU does not need its resources folder, a Python one does."""
     python, r = isolated(_instantiate_cases, built[key], unzipped[key], str(tmp_path))
-    for label in ("percent-encoded", "file:/path", "file://localhost/path", "trailing slash", "plain path",
-                  "NULL name"):
+    for label in ("percent-encoded", "file:/path", "file://localhost/path", "trailing slash", "plain path"):
         assert r[label][0], (label, r[label][1])
+    assert not r["NULL name instantiated"] and "instanceName is NULL" in r["NULL name"][1]   # FMI 3.0 2.3.1
     for label, words in (("wrong GUID", "is not the GUID of this FMU"), ("NULL GUID", "fmuGUID = NULL")):
         assert not r[label][0] and words in r[label][1], (label, r[label])
     if read_model_description(str(built[key])).modelExchange:   # Model Exchange too: no co-simulation step
@@ -325,23 +325,27 @@ def test_call_order_and_communication_points(built, unzipped, key):
     assert all(results.values()), {k: v for k, v in results.items() if not v}
 
 
-def _reenter_initialization(fmu_file, unzip_dir):
-    """m_F = -5 refused at exit; fixed in initialization mode, the exit succeeds; m_F cannot
-    be set once stepping, nor by re-entering initialization."""
+def _reenter_initialization(fmu_file, unzip_dir, exit_rule):
+    """m_F = -5 refused when set (its rule), nothing changed; a value only the exit checks
+    (*exit_rule*: the Helicopter's initial attitude at the singularity) refused at exit, fixed
+    in initialization mode, the exit succeeds; m_F cannot be set once stepping, nor by
+    re-entering initialization."""
     fmu = RawFMU(fmu_file, unzip_dir)
     c = fmu.instantiate()
-    got = fmu.init(c, m_F=-5.0)
-    fixed = fmu.set(c, m_F=7.0), fmu.lib.fmi2ExitInitializationMode(c)
-    later = fmu.set(c, m_F=-5.0), fmu.lib.fmi2EnterInitializationMode(c), fmu.get(c, "m_F")[1]
+    refused = fmu.set(c, m_F=-5.0), "parameter m_F = -5.0: must be positive" in fmu.messages()
+    got = fmu.init(c, **exit_rule)
+    fixed = (fmu.set(c, q5=0.0), fmu.lib.fmi2ExitInitializationMode(c)) if exit_rule else (OK, OK)
+    later = fmu.set(c, m_F=7.0), fmu.lib.fmi2EnterInitializationMode(c), fmu.get(c, "m_F")[1]
     fmu.lib.fmi2FreeInstance(c)
-    return got, fixed, later
+    return refused, got, fixed, later
 
 
 @pytest.mark.parametrize("key", HELICOPTERS + ["Controller", "native/Controller"])
 def test_a_refused_initialization_can_be_fixed_but_not_bypassed(built, unzipped, key):
-    got, fixed, later = isolated(_reenter_initialization, built[key], unzipped[key])
-    assert got == [OK, OK, OK, ERROR] and fixed == (OK, OK)
-    assert later == (ERROR, ERROR, [7.0])
+    exit_rule = dict(q5=math.pi / 2) if key in HELICOPTERS else {}
+    refused, got, fixed, later = isolated(_reenter_initialization, built[key], unzipped[key], exit_rule)
+    assert refused == (ERROR, True) and got == [OK, OK, OK, ERROR if exit_rule else OK] and fixed == (OK, OK)
+    assert later == (ERROR, ERROR, [7.6])
 
 
 def _discard(fmu_file, unzip_dir):
@@ -430,7 +434,7 @@ def test_a_crash_in_the_child_fails_the_test():
 #: FMI 2.0 Model Exchange: the states in which each function may be called (section 3.2.3).
 ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
 ME_ALLOWED = {
-    "fmi2SetTime": {"EventMode", "ContinuousTimeMode"},
+    "fmi2SetTime": {"ContinuousTimeMode"},   # in Event Mode only without continuous states (condition 8)
     "fmi2SetContinuousStates": {"ContinuousTimeMode"},
     "fmi2GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
     "fmi2GetDerivatives": {"EventMode", "ContinuousTimeMode", "Terminated"},

@@ -121,13 +121,13 @@ def test_the_fmi3_call_table(built, unzipped, key):
 #: FMI 3.0 Model Exchange (section 3.2): the states in which each function may be called.
 ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
 ME_ALLOWED = {
-    "fmi3SetTime": {"EventMode", "ContinuousTimeMode"},
+    "fmi3SetTime": {"ContinuousTimeMode"},          # section 3.2.1
     "fmi3SetContinuousStates": {"ContinuousTimeMode"},
     "fmi3GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
     "fmi3GetContinuousStateDerivatives": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
     "fmi3GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
     "fmi3GetNominalsOfContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-    "fmi3EnterEventMode": {"EventMode", "ContinuousTimeMode"},
+    "fmi3EnterEventMode": {"ContinuousTimeMode"},   # (and Step Mode with eventModeUsed)
     "fmi3UpdateDiscreteStates": {"EventMode"},
     "fmi3EnterContinuousTimeMode": {"EventMode"},
     "fmi3CompletedIntegratorStep": {"ContinuousTimeMode"},
@@ -436,7 +436,7 @@ def _logging_off(fmu_file, unzip_dir):
     fmu = RawFMU3(fmu_file, unzip_dir)
     c = fmu.instantiate(logging=False)
     fmu.init(c)
-    fmu.step(c, 0.0, -1.0)                       # an error is logged even with logging off
+    fmu.step(c, 0.0, -1.0)          # refused, and not logged: logging off is no logMessage call (2.3.1)
     errors = [m for s, m in fmu.log if s == ERROR]
     fmu.lib.fmi3FreeInstance(c)
     c = fmu.instantiate(logger=None)             # no logger at all: still no crash
@@ -446,9 +446,9 @@ def _logging_off(fmu_file, unzip_dir):
 
 
 @pytest.mark.parametrize("key", FMUS)
-def test_errors_are_logged_with_logging_off_and_no_logger_is_no_crash(built, unzipped, key):
+def test_nothing_is_logged_with_logging_off_and_no_logger_is_no_crash(built, unzipped, key):
     errors, ok = isolated(_logging_off, built[key], unzipped[key])
-    assert len(errors) == 1 and "fmi3DoStep: communicationStepSize = -1.0" in errors[0] and ok
+    assert errors == [] and ok
 
 
 def _partials(fmu_file, unzip_dir):

@@ -73,6 +73,10 @@ class Variable:
         A further rule: |x| <= bound.
     derivative : str, optional
         For Model Exchange: the name of the state this variable is the time derivative of.
+    range : (float, float), optional
+        A parameter's physically sensible ``(min, max)``: written as min and max into
+        modelDescription.xml (FMI 2.0 section 2.2.7, FMI 3.0 section 2.4.4) and checked,
+        with its other rules, when the parameter is set.
     """
 
     name: str
@@ -87,10 +91,13 @@ class Variable:
     rule: tuple[str, str] | None = None
     bound: float | None = None
     derivative: str | None = None
+    range: tuple[float, float] | None = None
 
     def __post_init__(self):
         if self.unit not in UNITS:
             raise ValueError(f"{self.name}: unknown unit {self.unit!r}")
+        if self.range and not (self.range[0] <= (self.start or 0.0) <= self.range[1]):
+            raise ValueError(f"{self.name}: start {self.start!r} outside its range {self.range}")
 
     def rules(self) -> list[tuple[str, str]]:
         """The rules of a parameter as ``(condition on x, what x must be)``, in the order they
@@ -104,6 +111,11 @@ class Variable:
         if self.bound is not None:
             text = f"must be at most {self.bound:g} in magnitude"
             rules += [(f"x <= {self.bound!r}", text), (f"x >= {-self.bound!r}", text)]
+        if self.range is not None:
+            low, high = map(float, self.range)
+            unit = "" if self.unit == "1" else f" {self.unit}"
+            text = f"must be between {low:g} and {high:g}{unit} (its min and max in modelDescription.xml)"
+            rules += [(f"x >= {low!r}", text), (f"x <= {high!r}", text)]
         return rules
 
     def violation(self, value) -> str | None:
@@ -157,8 +169,8 @@ class Table:
         return slice(first, first + len(names))
 
 
-def _param(name, unit, start, description, positive=False):
-    return Variable(name, "parameter", "fixed", unit, description, start, "exact", positive)
+def _param(name, unit, start, description, range, positive=False):
+    return Variable(name, "parameter", "fixed", unit, description, start, "exact", positive, range=range)
 
 
 def _input(name, unit, description):
@@ -172,19 +184,21 @@ def _state(name, unit, description):
 #: Default parameters: an X-Cell 60 class vehicle (8.2 kg, rotor radius 0.775 m, about 1600 rpm),
 #: O at the fuselage's centre of mass.
 HELICOPTER = Table((
-    _param("m_F", "kg", 7.6, "Fuselage mass", positive=True),
-    _param("m_MR", "kg", 0.6, "Main rotor mass", positive=True),
-    _param("I_F11", "kg.m2", 0.18, "Fuselage central moment of inertia about f1", positive=True),
-    _param("I_F22", "kg.m2", 0.34, "Fuselage central moment of inertia about f2", positive=True),
-    _param("I_F33", "kg.m2", 0.28, "Fuselage central moment of inertia about f3", positive=True),
+    _param("m_F", "kg", 7.6, "Fuselage mass", (0.01, 500.0), positive=True),
+    _param("m_MR", "kg", 0.6, "Main rotor mass", (0.001, 100.0), positive=True),
+    _param("I_F11", "kg.m2", 0.18, "Fuselage central moment of inertia about f1", (1e-06, 1000.0), positive=True),
+    _param("I_F22", "kg.m2", 0.34, "Fuselage central moment of inertia about f2", (1e-06, 1000.0), positive=True),
+    _param("I_F33", "kg.m2", 0.28, "Fuselage central moment of inertia about f3", (1e-06, 1000.0), positive=True),
     _param("I_MR11", "kg.m2", 0.05,
            "Main rotor (thin disk) central moment of inertia about mr1 = mr2; 2*I_MR11 about mr3",
-           positive=True),
-    _param("d_O_FO3", "m", 0.0, "Position of the fuselage centre of mass F_O along f3 from O"),
-    _param("d_O_MRO3", "m", 0.235, "Position of the main rotor centre MR_O along f3 from O"),
-    _param("d_O_TRO1", "m", -0.91, "Position of the tail rotor hub TR_O along f1 from O (negative: behind O)"),
-    _param("omega_MR", "rad/s", 167.0, "Constant spin rate of the main rotor relative to F, about f3"),
-    _param("g", "m/s2", 9.81, "Acceleration of gravity, along -n3"),
+           (1e-07, 500.0), positive=True),
+    _param("d_O_FO3", "m", 0.0, "Position of the fuselage centre of mass F_O along f3 from O", (-2.0, 2.0)),
+    _param("d_O_MRO3", "m", 0.235, "Position of the main rotor centre MR_O along f3 from O", (-2.0, 5.0)),
+    _param("d_O_TRO1", "m", -0.91, "Position of the tail rotor hub TR_O along f1 from O (negative: behind O)",
+           (-10.0, 10.0)),
+    _param("omega_MR", "rad/s", 167.0, "Constant spin rate of the main rotor relative to F, about f3",
+           (-1000.0, 1000.0)),
+    _param("g", "m/s2", 9.81, "Acceleration of gravity, along -n3", (0.0, 30.0)),
     _input("f_MR3", "N", "Main rotor thrust along f3, applied at MR_O"),
     _input("t_MR1", "N.m", "Torque on the main rotor along f1"),
     _input("t_MR2", "N.m", "Torque on the main rotor along f2"),
@@ -241,9 +255,9 @@ DEFAULTS = {name: HELICOPTER[name].start for name in PARAMETERS}
 CONTROLLER_BOUND = 1e9
 
 
-def _gain(name, unit, start, description, positive=True, rule=None):
+def _gain(name, unit, start, description, range=(1e-06, 1e6), positive=True, rule=None):
     return Variable(name, "parameter", "tunable", unit, description, start, "exact", positive, rule=rule,
-                    bound=CONTROLLER_BOUND)
+                    bound=CONTROLLER_BOUND, range=range)
 
 
 def _assumed(v: Variable) -> Variable:
@@ -280,25 +294,26 @@ CONTROLLER = Table((
     _gain("Ki_z", "1/s3", 8.0, "Vertical integral gain (lam^3)"),
     _gain("b_pos", "1", 1.0, "Setpoint weight of the position loops on the shaped reference (1: the "
           "integral carries only model error; below 1 it also carries (1 - b_pos) Kp times the reference, "
-          "within xi_max)", positive=False, rule=("x <= 1.0", "must be at most 1")),
-    _gain("xi_max", "m.s", 5.0, "Limit of each position error integral"),
+          "within xi_max)", (-10.0, 1.0), positive=False, rule=("x <= 1.0", "must be at most 1")),
+    _gain("xi_max", "m.s", 5.0, "Limit of each position error integral", (1e-06, 1000.0)),
     _gain("Kp_att", "1/s2", 144.0, "Roll and pitch attitude gain (omega^2, omega = 12 rad/s)"),
     _gain("Kd_att", "1/s", 24.0, "Roll and pitch rate gain (2 omega)"),
     _gain("Kp_yaw", "1/s2", 16.0, "Yaw attitude gain (omega^2, omega = 4 rad/s)"),
     _gain("Kd_yaw", "1/s", 8.0, "Yaw rate gain (2 omega)"),
-    _gain("tilt_max", "rad", 0.35, "Largest tilt of the rotor force from the vertical n3",
+    _gain("tilt_max", "rad", 0.35, "Largest tilt of the rotor force from the vertical n3", (1e-06, 1.5),
           rule=(f"x < {math.pi / 2!r}", "must be between 0 and pi/2 rad")),
-    _gain("f_MR3_max", "N", 160.0, "Largest main rotor thrust (thrust is limited to 0..f_MR3_max)"),
-    _gain("t_MR_max", "N.m", 30.0, "Largest |t_MR1| and |t_MR2|"),
-    _gain("f_TR2_max", "N", 30.0, "Largest |f_TR2|"),
-    _gain("k_Q_MR", "m", 0.06, "Main rotor drag torque per thrust: t_MR3 = -k_Q_MR f_MR3", positive=False),
-    _gain("k_Q_TR", "m", 0.01, "Tail rotor drag torque per force: t_TR2 = k_Q_TR f_TR2", positive=False),
+    _gain("f_MR3_max", "N", 160.0, "Largest main rotor thrust (thrust is limited to 0..f_MR3_max)", (1e-06, 1e5)),
+    _gain("t_MR_max", "N.m", 30.0, "Largest |t_MR1| and |t_MR2|", (1e-06, 1e4)),
+    _gain("f_TR2_max", "N", 30.0, "Largest |f_TR2|", (1e-06, 1e4)),
+    _gain("k_Q_MR", "m", 0.06, "Main rotor drag torque per thrust: t_MR3 = -k_Q_MR f_MR3", (-1.0, 1.0),
+          positive=False),
+    _gain("k_Q_TR", "m", 0.01, "Tail rotor drag torque per force: t_TR2 = k_Q_TR f_TR2", (-1.0, 1.0), positive=False),
     *_MEASURED,
     *_REFERENCES,
     *_COMMANDS,
     # appended after the interface of version 0.1 (value references 51, 52)
-    _gain("v_max", "m/s", 3.0, "Largest speed of the shaped position reference (the reference shaper)"),
-    _gain("a_max", "m/s2", 2.5, "Largest acceleration of the shaped position reference, fed forward"),
+    _gain("v_max", "m/s", 3.0, "Largest speed of the shaped position reference (the reference shaper)", (1e-06, 100.0)),
+    _gain("a_max", "m/s2", 2.5, "Largest acceleration of the shaped position reference, fed forward", (1e-06, 100.0)),
 ))
 
 #: The reference player: piecewise-constant references read from a CSV file.

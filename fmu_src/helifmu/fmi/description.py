@@ -116,6 +116,8 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
         real = {"unit": v.unit}
         if v.start is not None:
             real = {"start": _number(v.start), **real}
+        if v.range:   # FMI 2.0 section 2.2.7: the region the model is designed for
+            real.update(min=_number(v.range[0]), max=_number(v.range[1]))
         if v.derivative and derivative_dependencies is not None:
             real["derivative"] = str(table.vr(v.derivative) + 1)
         SubElement(SubElement(variables, "ScalarVariable", attrs), "Real", real)
@@ -165,6 +167,8 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
         attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
         if v.start is not None:
             attrs["start"] = _number(v.start)
+        if v.range:   # FMI 3.0 sections 2.4.4 and 2.2.7.3
+            attrs.update(min=_number(v.range[0]), max=_number(v.range[1]))
         if v.derivative and derivative_dependencies is not None:
             attrs["derivative"] = str(table.vr(v.derivative))
         SubElement(variables, "Float64", attrs)

@@ -21,7 +21,7 @@ HERE = Path(__file__).resolve().parent
 PACKAGE = HERE.parent
 #: The C of every FMU by FMI version (the first file is the one to compile), and what the
 #: Python kind adds.
-RUNTIME = {2: ("fmi2.c", "runtime.h"), 3: ("fmi3.c", "runtime.h")}
+RUNTIME = {2: ("fmi2.c", "runtime.h", "model_exchange.h"), 3: ("fmi3.c", "runtime.h", "model_exchange.h")}
 #: The platform folders of binaries/ by FMI version: (64-bit Linux, 64-bit Windows).
 PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")

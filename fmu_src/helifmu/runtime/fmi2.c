@@ -36,6 +36,14 @@ static void host_log(const Host *cb, const char *name, int status, const char *t
 #define F_EXIT_INIT "fmi2ExitInitializationMode"
 #define TOKEN_NAME "fmuGUID"
 #define TOKEN_WORD "GUID"
+#define F_ENTER_EVENT "fmi2EnterEventMode"
+#define F_COMPLETED "fmi2CompletedIntegratorStep"
+/* section 3.2.3: fmi2EnterEventMode in Event Mode too */
+#define MASK_ENTER_EVENT (EVENT_MODE | CONTINUOUS_TIME_MODE)
+/* As the Reference-FMUs: loggingOn = fmi2False turns off only the debug messages (status OK;
+   which categories it sets is the FMU's choice, section 2.1.5): the categories of Warning,
+   Discard, Error and Fatal stay on until fmi2SetDebugLogging turns them off. */
+#define LOG_INITIAL(on) ((on) ? LOG_ALL : LOG_ALL & ~LOG_BIT(RT_OK))
 
 #include "runtime.h"
 
@@ -76,7 +84,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         snprintf(refusal, sizeof refusal,
                  "fmuType = %d: " MODEL_IDENTIFIER " is a Co-Simulation FMU only (fmi2CoSimulation = 1)", (int)type);
 #endif
-    return instantiate("fmi2Instantiate", name, guid, resources, cb, logging, type == fmi2ModelExchange,
+    return instantiate("fmi2Instantiate", name, guid, resources, cb, LOG_INITIAL(logging), type == fmi2ModelExchange,
                        refusal[0] ? refusal : NULL);
 }
 

@@ -42,6 +42,13 @@ static void host_log(const Host *host, const char *name, int status, const char 
 #define TOKEN_NAME "instantiationToken"
 #define TOKEN_WORD "instantiation token"
 #define TIME_VR N_VARS
+#define F_ENTER_EVENT "fmi3EnterEventMode"
+#define F_COMPLETED "fmi3CompletedIntegratorStep"
+/* section 3.2.1: fmi3EnterEventMode only from Continuous-Time Mode (and Step Mode with
+   eventModeUsed, which needs hasEventMode) */
+#define MASK_ENTER_EVENT CONTINUOUS_TIME_MODE
+/* section 2.3.1: loggingOn = fmi3False: no logMessage call at all; fmi3True: every category */
+#define LOG_INITIAL(on) ((on) ? LOG_ALL : 0u)
 /* FMI 3.0: values can be read when instantiated (the start values); StepMode after
    terminateSimulation is StepMode to the standard: inputs can be set */
 #define MASK_GET ANY_PHASE
@@ -86,10 +93,11 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
     (void)visible;
 #ifdef MODEL_EXCHANGE
     return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, resourcePath, &host,
-                       loggingOn, 1, NULL);
+                       LOG_INITIAL(loggingOn), 1, NULL);
 #else
     return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, resourcePath, &host,
-                       loggingOn, 1, MODEL_IDENTIFIER " is a Co-Simulation FMU only (fmi3InstantiateCoSimulation)");
+                       LOG_INITIAL(loggingOn), 1,
+                       MODEL_IDENTIFIER " is a Co-Simulation FMU only (fmi3InstantiateCoSimulation)");
 #endif
 }
 
@@ -102,13 +110,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    /* no event mode (hasEventMode = false: eventModeUsed does not apply) and no
-       intermediate update (the callback is never called) */
+    /* no event mode: hasEventMode = false, so eventModeUsed = fmi3True must be refused
+       (section 2.3.1); no intermediate update (the callback is never called) */
     Host host = {instanceEnvironment, logMessage, earlyReturnAllowed};
-    (void)visible; (void)eventModeUsed; (void)requiredIntermediateVariables;
-    (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    (void)visible; (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
+    (void)intermediateUpdate;
     return instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, resourcePath, &host,
-                       loggingOn, 0, NULL);
+                       LOG_INITIAL(loggingOn), 0, eventModeUsed ? "eventModeUsed = fmi3True, but " MODEL_IDENTIFIER
+                       " has no Event Mode (hasEventMode = false)" : NULL);
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -121,7 +130,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     Host host = {instanceEnvironment, logMessage, 0};
     (void)visible; (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
     return instantiate("fmi3InstantiateScheduledExecution", instanceName, instantiationToken, resourcePath, &host,
-                       loggingOn, 0, MODEL_IDENTIFIER " does not provide Scheduled Execution");
+                       LOG_INITIAL(loggingOn), 0, MODEL_IDENTIFIER " does not provide Scheduled Execution");
 }
 
 void fmi3FreeInstance(fmi3Instance instance) { free_instance(instance); }
@@ -150,8 +159,8 @@ static Status scalars(fmi3Instance instance, const char *function, int mask, siz
     Status status = phase_allows(instance, function, mask);
     if (status != RT_OK || nValues == nvr)
         return status;
-    return refuse(instance, "%s: nValues = %u: must be nValueReferences = %u (every variable of " MODEL_IDENTIFIER
-                  " is a scalar)", function, (unsigned)nValues, (unsigned)nvr);
+    return refuse(instance, "%s: nValues = %s: must be nValueReferences = %s (every variable of " MODEL_IDENTIFIER
+                  " is a scalar)", function, ZU(nValues), ZU(nvr));
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -280,9 +289,9 @@ static Status partials(fmi3Instance instance, const char *function, int adjoint,
     if (status != RT_OK)
         return status;
     if (nSeed != seeds || nSensitivity != sensitivities)
-        return refuse(instance, "%s: nSeed = %u and nSensitivity = %u: must be %s = %u and %s = %u", function,
-                      (unsigned)nSeed, (unsigned)nSensitivity, adjoint ? "nUnknowns" : "nKnowns", (unsigned)seeds,
-                      adjoint ? "nKnowns" : "nUnknowns", (unsigned)sensitivities);
+        return refuse(instance, "%s: nSeed = %s and nSensitivity = %s: must be %s = %s and %s = %s", function,
+                      ZU(nSeed), ZU(nSensitivity), adjoint ? "nUnknowns" : "nKnowns", ZU(seeds),
+                      adjoint ? "nKnowns" : "nUnknowns", ZU(sensitivities));
     return partial_derivatives(instance, function, MASK_PARTIALS, adjoint, unknowns, nUnknowns, knowns, nKnowns, seed,
                                sensitivity);
 #else

@@ -50,21 +50,34 @@ def read_names(table: Table, names, array: str = "v") -> list[str]:
             + [f"    (void){n};" for n in names])
 
 
+def _rule_lines(var, x: str) -> list[str]:
+    out = []
+    for condition, text in var.rules():
+        c_condition = re.sub(r"\bx\b", x, condition)
+        message = c_string(f"parameter {var.name} = %s: {text.replace('%', '%%')}")
+        out.append(f"    if (!({c_condition})) {{ snprintf(msg, n, {message}, repr({x}, buf, sizeof buf)); return 0; }}")
+    return out
+
+
 def check_parameters(table: Table, coefficients=()) -> list[str]:
-    """``model_check_parameters``: each parameter's rules, then *coefficients*
-    ``(name, C expression over the parameters)`` that must be positive."""
-    lines = ["/* the parameters' rules, from the variable table */",
+    """``model_check_parameter``: the rules of the parameter at value reference vr for the
+    value x (checked when it is set), and ``model_check_parameters``: each parameter's
+    rules, then *coefficients* ``(name, C expression over the parameters)`` that must be
+    positive."""
+    lines = ["/* the rules of one parameter, its range included (checked when set) */",
+             "static int model_check_parameter(unsigned vr, double x, char *msg, size_t n)", "{",
+             "    char buf[32];", "    (void)buf; (void)x; (void)msg; (void)n;", "    switch (vr) {"]
+    for var in table:
+        if var.causality == "parameter":
+            lines += [f"    case {table.vr(var.name)}:", *("    " + r for r in _rule_lines(var, "x")), "        break;"]
+    lines += ["    default:", "        break;", "    }", "    return 1;", "}", ""]
+    lines += ["/* the parameters' rules, from the variable table */",
              "static int model_check_parameters(const double *v, char *msg, size_t n)", "{",
              "    char buf[32];", "    (void)buf;"]
     for var in table:
         if var.causality != "parameter":
             continue
-        x = f"v[{table.vr(var.name)}]"
-        for condition, text in var.rules():
-            c_condition = re.sub(r"\bx\b", x, condition)
-            message = c_string(f"parameter {var.name} = %s: {text.replace('%', '%%')}")
-            lines.append(f"    if (!({c_condition})) {{ snprintf(msg, n, {message}, repr({x}, buf, sizeof buf)); "
-                         "return 0; }")
+        lines += _rule_lines(var, f"v[{table.vr(var.name)}]")
     if coefficients:
         lines.append("    {")
         lines += read_names(table, [v.name for v in table if v.causality == "parameter"])

@@ -10,6 +10,8 @@
  *   phase_name(phase)                           the standard's name of a phase
  *   F_GET_STATE, F_SET_STATE, F_DESERIALIZE, F_EXIT_INIT  its names of those functions
  *   TOKEN_NAME, TOKEN_WORD                      its names of the GUID argument and of the GUID
+ *   F_ENTER_EVENT, F_COMPLETED                  its names of those Model Exchange functions
+ *   LOG_INITIAL(loggingOn)                      the log categories on after instantiation
  *   TIME_VR (optional)                          value reference of the independent variable
  * and exports its standard's functions, each one call of a function here, with the
  * function's own name for the messages. Statuses are the values both standards share
@@ -53,23 +55,43 @@ static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
 
 typedef enum { RT_OK = 0, RT_WARNING = 1, RT_DISCARD = 2, RT_ERROR = 3 } Status;
 
-/* x as Python's repr() writes it (the shortest text that reads back as x, ".0" when it
-   looks like an integer), so that messages read the same from every FMU */
+/* x as Python's repr() writes it (the shortest digits that read back as x; fixed notation
+   from 1e-4 to below 1e16, with ".0" when it looks like an integer), so that messages read
+   the same from every FMU */
 static const char *repr(double x, char *buf, size_t n)
 {
+    int precision, exponent;
     if (isnan(x))
         return strncpy(buf, "nan", n);
     if (isinf(x))
         return strncpy(buf, x > 0 ? "inf" : "-inf", n);
-    for (int precision = 1; precision <= 17; precision++) {
-        snprintf(buf, n, "%.*g", precision, x);
+    for (precision = 1; precision < 17; precision++) {
+        snprintf(buf, n, "%.*e", precision - 1, x);
         if (strtod(buf, NULL) == x)
             break;
     }
-    if (!strpbrk(buf, ".en"))
-        strncat(buf, ".0", n - strlen(buf) - 1);
+    snprintf(buf, n, "%.*e", precision - 1, x);
+    exponent = atoi(strchr(buf, 'e') + 1);
+    if (exponent >= -4 && exponent < 16) {
+        snprintf(buf, n, "%.*f", precision - 1 - exponent > 0 ? precision - 1 - exponent : 0, x);
+        if (!strchr(buf, '.'))
+            strncat(buf, ".0", n - strlen(buf) - 1);
+    }
     return buf;
 }
+
+/* n in decimal: "%u" and an (unsigned) cast would print 2^40 as 0, and MinGW's msvcrt has no
+   "%zu"; *buf* holds 21 characters */
+static const char *zu(size_t n, char *buf)
+{
+    char *p = buf + 20;
+    *p = '\0';
+    do
+        *--p = (char)('0' + n % 10);
+    while (n /= 10);
+    return p;
+}
+#define ZU(n) zu((n), (char[21]){0})
 
 /* The phases, one bit each: co-simulation steps (FMI 2.0 sections 4.2.4, FMI 3.0 Step Mode;
    STEP_FAILED: after a step the model refused), or Model Exchange's event and
@@ -108,8 +130,12 @@ typedef struct {
     double v[N_VARS];     /* values by value reference */
     double w[N_INTERNAL]; /* the model's own: integrator step, integrals, constants */
     double time, start_time, tolerance;
+    double stop_time;     /* with stop_defined: no computing past it (FMI 2.0 2.1.6, FMI 3.0 2.3.2) */
+    double event_time;    /* Model Exchange: of the last event mode (its initial one at start_time) */
+    double completed[2];  /* Model Exchange: of the last and the second-last completed integrator step */
     int32_t phase;
     int32_t last_step;    /* Status of the last doStep */
+    int32_t stop_defined;
 } State;
 
 #define INSTANCE_MAGIC 0x68656c69666d7531ULL /* "helifmu1" */
@@ -122,8 +148,16 @@ typedef struct {
     void *model; /* the hooks' per-instance data */
     Host host;
     char name[256];
-    int logging_on;
+    unsigned log_on; /* the log categories that are on, bit s for status s (OK: debug messages) */
 } Instance;
+
+/* The log categories of modelDescription.xml by status (FMI 2.0 section 2.2.4, FMI 3.0
+   section 2.4.5); the debug messages of status OK have none. */
+static const char *const LOG_CATEGORY[] = {NULL, "logStatusWarning", "logStatusDiscard", "logStatusError",
+                                           "logStatusFatal"};
+#define N_LOG_CATEGORY 5
+#define LOG_ALL 31u
+#define LOG_BIT(status) (1u << (status))
 
 /* An FMU state. Every one is in a registry, so that a pointer that is not one (never one,
    freed, or another FMU's) is refused without being read. */
@@ -187,11 +221,12 @@ static int free_states(const void *p, const Instance *owner)
     return found;
 }
 
+/* logMessage only for categories that are on (FMI 2.0 section 2.1.5, FMI 3.0 section 2.3.1) */
 static void logf_(Instance *c, Status status, const char *fmt, ...)
 {
     char buf[1024];
     va_list ap;
-    if (status == RT_OK && !c->logging_on)
+    if (!(c->log_on & LOG_BIT(status)))
         return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
@@ -246,6 +281,8 @@ static Status refuse(void *comp, const char *fmt, ...)
     Instance *c = (Instance *)comp;
     char buf[1024];
     va_list ap;
+    if (!(c->log_on & LOG_BIT(RT_ERROR)))
+        return RT_ERROR;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
@@ -269,44 +306,60 @@ static void reset_state(Instance *c)
     model_started(c->model, c->s.v, c->s.w, 0.0);
 }
 
-/* A new instance, or NULL with the reason passed to the host's logger. *refusal* is the
-   caller's own reason to refuse (NULL: none). */
+/* The reason an instance is refused, to the host's logger if *log_on* (the categories the
+   instance would have) has Error on. */
+static void refuse_instance(const Host *host, const char *name, unsigned log_on, const char *text)
+{
+    if (log_on & LOG_BIT(RT_ERROR))
+        host_log(host, name ? name : "", RT_ERROR, text);
+}
+
+/* A new instance, or NULL with the reason logged. *log_on*: its log categories (the
+   layer's LOG_INITIAL of loggingOn); *refusal* is the caller's own reason to refuse (NULL:
+   none). instanceName must be a non-empty string, not only white space (FMI 3.0 section
+   2.3.1; FMI 2.0 section 2.1.5 names the instance by it): refused, as the Reference-FMUs do. */
 static Instance *instantiate(const char *function, const char *name, const char *token, const char *resources,
-                             const Host *host, int logging, int model_exchange, const char *refusal)
+                             const Host *host, unsigned log_on, int model_exchange, const char *refusal)
 {
     Instance *c;
     char message[1024], text[1200];
     void *model;
+    const char *p = name;
+    while (p && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r' || *p == '\f' || *p == '\v'))
+        p++;
+    if (!refusal && (!p || !*p))
+        refusal = name ? "instanceName is empty or white space: it must name the instance"
+                       : "instanceName is NULL: it must name the instance (a non-empty string)";
     if (refusal) {
         snprintf(text, sizeof text, "%s: %s", function, refusal);
-        host_log(host, name ? name : "", RT_ERROR, text);
+        refuse_instance(host, name, log_on, text);
         return NULL;
     }
     if (!token || strcmp(token, MODEL_GUID) != 0) {
         snprintf(text, sizeof text, "%s: " TOKEN_NAME " = %s is not the " TOKEN_WORD " of this FMU, %s (a "
                  "modelDescription.xml of another build?)", function, token ? token : "NULL", MODEL_GUID);
-        host_log(host, name ? name : "", RT_ERROR, text);
+        refuse_instance(host, name, log_on, text);
         return NULL;
     }
     model = model_instantiate(resources, message, sizeof message);
     if (!model) {
         snprintf(text, sizeof text, "%s: %s", function, message);
-        host_log(host, name ? name : "", RT_ERROR, text);
+        refuse_instance(host, name, log_on, text);
         return NULL;
     }
     c = (Instance *)calloc(1, sizeof(Instance));
     if (!c) {
         model_free(model);
         snprintf(text, sizeof text, "%s: out of memory", function);
-        host_log(host, name ? name : "", RT_ERROR, text);
+        refuse_instance(host, name, log_on, text);
         return NULL;
     }
     c->magic = INSTANCE_MAGIC;
     c->model_exchange = model_exchange;
     c->model = model;
     c->host = *host;
-    strncpy(c->name, name ? name : "", sizeof c->name - 1);
-    c->logging_on = logging;
+    strncpy(c->name, name, sizeof c->name - 1);
+    c->log_on = log_on;
     reset_state(c);
     return c;
 }
@@ -322,12 +375,30 @@ static void free_instance(void *comp)
     free(c);
 }
 
-static Status set_debug_logging(void *comp, const char *function, int on, size_t n, const void *categories)
+/* nCategories = 0: every category (and the debug messages); else each of categories, which
+   must be the log categories of modelDescription.xml (FMI 2.0 section 2.1.5, FMI 3.0
+   section 2.3.1): a NULL or unknown one is Error, and nothing changes. */
+static Status set_debug_logging(void *comp, const char *function, int on, size_t n, const char *const *categories)
 {
+    unsigned bits = 0;
     BEGIN(function, ANY_PHASE);
     if (n && !categories)
-        return FAIL("%s: argument categories must not be NULL when nCategories = %u", function, (unsigned)n);
-    c->logging_on = on;
+        return FAIL("%s: argument categories must not be NULL when nCategories = %s", function, ZU(n));
+    for (size_t i = 0; i < n; i++) {
+        int k = 1;
+        if (!categories[i])
+            return FAIL("%s: categories[%s] is NULL: must be a log category", function, ZU(i));
+        while (k < N_LOG_CATEGORY && strcmp(categories[i], LOG_CATEGORY[k]) != 0)
+            k++;
+        if (k == N_LOG_CATEGORY)
+            return FAIL("%s: categories[%s] = \"%.100s\" is not a log category of " MODEL_IDENTIFIER
+                        " (logStatusWarning, logStatusDiscard, logStatusError, logStatusFatal)", function, ZU(i),
+                        categories[i]);
+        bits |= LOG_BIT(k);
+    }
+    if (!n)
+        bits = LOG_ALL;
+    c->log_on = on ? c->log_on | bits : c->log_on & ~bits;
     return RT_OK;
 }
 
@@ -345,6 +416,8 @@ static Status setup_experiment(void *comp, const char *function, int tol_defined
                     repr(start, b, sizeof b));
     if (tol_defined)
         c->s.tolerance = tol;
+    c->s.stop_defined = stop_defined != 0;
+    c->s.stop_time = stop_defined ? stop : 0.0;
     c->s.start_time = c->s.time = start;
     model_started(c->model, c->s.v, c->s.w, start);
     return RT_OK;
@@ -372,7 +445,7 @@ static Status exit_initialization(void *comp, const char *function)
     ok = model_initialize(c->model, s.v, s.w, s.tolerance, message, sizeof message);
     if (ok != 1)
         return FAIL("%s: %s", function, message);
-    s.time = s.start_time;
+    s.time = s.event_time = s.completed[0] = s.completed[1] = s.start_time;
     s.phase = c->model_exchange ? EVENT_MODE : STEP_COMPLETE;
     c->s = s;
     return RT_OK;
@@ -430,7 +503,7 @@ static Status get_real(void *comp, const char *function, const unsigned vr[], si
 static Status set_real(void *comp, const char *function, const unsigned vr[], size_t n, const double value[])
 {
     int tuned = 0;
-    char buf[32];
+    char buf[32], message[512];
     BEGIN(function, MASK_SET);
     if (!n)
         return RT_OK;
@@ -447,6 +520,8 @@ static Status set_real(void *comp, const char *function, const unsigned vr[], si
                         repr(value[i], buf, sizeof buf), DESCRIPTIONS[r]);
         if (CALCULATED[r])
             return FAIL("%s: %s is calculated by the FMU and cannot be set", function, NAMES[r]);
+        if (CAUSALITY[r] == CAUSALITY_PARAMETER && !model_check_parameter(r, value[i], message, sizeof message))
+            return FAIL("%s: %s", function, message); /* its rules and range (min, max) */
         if ((c->s.phase & RUNNING) && CAUSALITY[r] != CAUSALITY_INPUT && !TUNABLE[r])
             return FAIL("%s: %s is a %s and can only be set before " F_EXIT_INIT, function, NAMES[r],
                         CAUSALITY[r] == CAUSALITY_PARAMETER ? "fixed parameter" : "start value");
@@ -456,7 +531,6 @@ static Status set_real(void *comp, const char *function, const unsigned vr[], si
         tuned |= TUNABLE[r];
     }
     if ((c->s.phase & RUNNING) && tuned) { /* new gains: checked, refused as a whole */
-        char message[512];
         State s = c->s;
         for (size_t i = 0; i < n; i++)
             s.v[vr[i]] = value[i];
@@ -495,6 +569,23 @@ static int same_time(double t, double fmu_time, double h)
     return fabs(t - fmu_time) <= fmax(allowed, 4.0 * scale * 2.220446049250313e-16);
 }
 
+/* Whether *t* is past stopTime, beyond the rounding same_time allows for a step of h (FMI 2.0
+   section 2.1.6, FMI 3.0 section 2.3.2: computing past stopTime is Error). */
+static int past_stop(const State *s, double t, double h)
+{
+    return s->stop_defined && t > s->stop_time && !same_time(t, s->stop_time, h);
+}
+
+/* The first value of v that is not finite (-1: none): an output or a derivative that cannot
+   be finite is Discard (FMI 2.0 section 2.1.3, FMI 3.0 section 3.2.1). */
+static int not_finite(const double *v, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return i;
+    return -1;
+}
+
 /* One communication step. A step the model refuses leaves the model at the start of the
    step, in phase STEP_FAILED (the same step cannot succeed: the host is asked to end the
    run), and returns *refused* (the layer's status for it) with the reason logged. */
@@ -502,7 +593,7 @@ static Status do_step(void *comp, const char *function, double t, double h, Stat
 {
     char message[512], a[32], b[32];
     State s;
-    int result;
+    int result, bad;
     BEGIN(function, STEP_COMPLETE);
     if (!(h > 0.0 && isfinite(h)))
         return FAIL("%s: communicationStepSize = %s: must be positive and finite", function, repr(h, a, sizeof a));
@@ -511,8 +602,16 @@ static Status do_step(void *comp, const char *function, double t, double h, Stat
     if (!same_time(t, c->s.time, h))
         return FAIL("%s: currentCommunicationPoint = %s s is not the FMU's time %s s (a gap or an overlap; use "
                     F_SET_STATE " to go back)", function, repr(t, a, sizeof a), repr(c->s.time, b, sizeof b));
+    if (past_stop(&c->s, t + h, h))
+        return FAIL("%s: the step to t = %s s goes past stopTime = %s s (no computing past stopTime)", function,
+                    repr(t + h, a, sizeof a), repr(c->s.stop_time, b, sizeof b));
     s = c->s;
     result = model_do_step(c->model, s.v, s.w, t, h, s.tolerance, message, sizeof message);
+    if (result == 1 && (bad = not_finite(s.v, N_VARS)) >= 0) {
+        snprintf(message, sizeof message, "%s = %s at its end: an output that cannot be finite", NAMES[bad],
+                 repr(s.v[bad], b, sizeof b));
+        result = 0;
+    }
     if (result == 0) {
         c->s.phase = STEP_FAILED;
         c->s.last_step = RT_DISCARD;
@@ -564,8 +663,10 @@ static int check_state(const State *s, char *msg, size_t n)
                      repr(s->w[i], buf, sizeof buf));
             return 0;
         }
-    if (!(isfinite(s->time) && isfinite(s->start_time) && isfinite(s->tolerance) && s->tolerance > 0.0)) {
-        snprintf(msg, n, "time, start time and tolerance in the state must be finite (tolerance positive)");
+    if (!(isfinite(s->time) && isfinite(s->start_time) && isfinite(s->tolerance) && s->tolerance > 0.0 &&
+          isfinite(s->stop_time) && isfinite(s->event_time) && isfinite(s->completed[0]) &&
+          isfinite(s->completed[1]) && (s->stop_defined == 0 || s->stop_defined == 1))) {
+        snprintf(msg, n, "the times and the tolerance in the state must be finite (tolerance positive)");
         return 0;
     }
     if (s->phase != INSTANTIATED && s->phase != INITIALIZATION && s->phase != STEP_COMPLETE &&
@@ -620,7 +721,7 @@ static Status free_state(void *comp, const char *function, void **state)
 
 /* Serialized: this header, then State (native byte order: for this platform's binaries). */
 #define SERIAL_MAGIC "helifmu-state"
-#define SERIAL_VERSION 2
+#define SERIAL_VERSION 3
 typedef struct {
     char magic[16];
     uint32_t version, state_size, n_vars, n_internal;
@@ -660,8 +761,8 @@ static Status serialize(void *comp, const char *function, void *state, unsigned 
     if (!saved)
         return FAIL("%s: FMUState is not a state of " MODEL_IDENTIFIER, function);
     if (size < sizeof h + sizeof(State))
-        return FAIL("%s: size = %u bytes is too small (the serialized size is %u)", function, (unsigned)size,
-                    (unsigned)(sizeof h + sizeof(State)));
+        return FAIL("%s: size = %s bytes is too small (the serialized size is %s)", function, ZU(size),
+                    ZU(sizeof h + sizeof(State)));
     make_header(&h);
     memcpy(bytes, &h, sizeof h);
     memcpy(bytes + sizeof h, &saved->s, sizeof(State));
@@ -680,7 +781,7 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
         return FAIL("%s: argument serializedState must not be NULL", function);
     make_header(&mine);
     if (size < sizeof theirs || (memcpy(&theirs, bytes, sizeof theirs), memcmp(theirs.magic, mine.magic, sizeof mine.magic)))
-        return FAIL("%s: these %u bytes are not a serialized helifmu FMU state", function, (unsigned)size);
+        return FAIL("%s: these %s bytes are not a serialized helifmu FMU state", function, ZU(size));
     theirs.model[sizeof theirs.model - 1] = theirs.guid[sizeof theirs.guid - 1] = '\0';
     if (theirs.version != mine.version || strcmp(theirs.model, mine.model) || strcmp(theirs.guid, mine.guid) ||
         theirs.state_size != mine.state_size || theirs.n_vars != mine.n_vars || theirs.n_internal != mine.n_internal)
@@ -688,8 +789,7 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
                     " (format %u)", function, theirs.model, theirs.guid, (unsigned)theirs.version,
                     (unsigned)SERIAL_VERSION);
     if (size != sizeof theirs + sizeof(State))
-        return FAIL("%s: %u bytes: a state of this FMU has %u", function, (unsigned)size,
-                    (unsigned)(sizeof theirs + sizeof(State)));
+        return FAIL("%s: %s bytes: a state of this FMU has %s", function, ZU(size), ZU(sizeof theirs + sizeof(State)));
     memcpy(&s, bytes + sizeof theirs, sizeof s);
     if (!check_state(&s, message, sizeof message))
         return FAIL("%s: %s", function, message);
@@ -707,209 +807,4 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
     return RT_OK;
 }
 
-/* ---- Model Exchange -------------------------------------------------------------------- */
-#ifdef MODEL_EXCHANGE
-/* The derivatives at the present state and inputs into v (the DERIVED variables and those
-   that are states too); Discard at the body-123 singularity, as a co-simulation step;
-   before initialization ends, Error for parameters that break their rules (not checked
-   yet). */
-static Status update_derivatives(Instance *c, const char *function)
-{
-    char message[512];
-    double dx[N_STATES];
-    if ((c->s.phase & (INSTANTIATED | INITIALIZATION)) && !model_check_parameters(c->s.v, message, sizeof message))
-        return FAIL("%s: %s", function, message);
-    if (!model_check_state(c->s.v, message, sizeof message)) {
-        logf_(c, RT_DISCARD, "%s at t = %.17g s: %s", function, c->s.time, message);
-        return RT_DISCARD;
-    }
-    model_derivatives(c->model, c->s.v, c->s.w, dx);
-    for (int i = 0; i < N_STATES; i++)
-        if (DERIVED[DERIVATIVE_VR[i]])
-            c->s.v[DERIVATIVE_VR[i]] = dx[i];
-    return RT_OK;
-}
-
-/* BEGIN of the functions of Model Exchange only: a Co-Simulation instance of the same FMU
-   refuses them in every phase. */
-#define ME_BEGIN(function, mask)                                                            \
-    BEGIN(function, mask);                                                                  \
-    if (!c->model_exchange)                                                                 \
-    return FAIL("%s: the instance is Co-Simulation (Model Exchange only)", function)
-
-static Status set_time(void *comp, const char *function, double time)
-{
-    char a[32];
-    ME_BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
-    if (!isfinite(time))
-        return FAIL("%s: time = %s: must be a finite number", function, repr(time, a, sizeof a));
-    c->s.time = time;
-    return RT_OK;
-}
-
-static Status wrong_nx(Instance *c, const char *function, size_t nx)
-{
-    return FAIL("%s: nx = %u: the FMU has %d continuous states", function, (unsigned)nx, N_STATES);
-}
-
-static Status set_continuous_states(void *comp, const char *function, const double x[], size_t nx)
-{
-    char a[32];
-    ME_BEGIN(function, CONTINUOUS_TIME_MODE);
-    if (nx != N_STATES)
-        return wrong_nx(c, function, nx);
-    NOT_NULL(function, x);
-    for (int i = 0; i < N_STATES; i++)
-        if (!isfinite(x[i]))
-            return FAIL("%s: %s = %s: must be a finite number", function, NAMES[STATE_VR[i]], repr(x[i], a, sizeof a));
-    for (int i = 0; i < N_STATES; i++)
-        c->s.v[STATE_VR[i]] = x[i];
-    return RT_OK;
-}
-
-static Status get_continuous_states(void *comp, const char *function, double x[], size_t nx)
-{
-    ME_BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
-    if (nx != N_STATES)
-        return wrong_nx(c, function, nx);
-    NOT_NULL(function, x);
-    for (int i = 0; i < N_STATES; i++)
-        x[i] = c->s.v[STATE_VR[i]];
-    return RT_OK;
-}
-
-static Status get_derivatives(void *comp, const char *function, double dx[], size_t nx)
-{
-    Status status;
-    ME_BEGIN(function, MASK_DERIVATIVES);
-    if (nx != N_STATES)
-        return wrong_nx(c, function, nx);
-    NOT_NULL(function, dx);
-    status = update_derivatives(c, function);
-    if (status != RT_OK)
-        return status;
-    for (int i = 0; i < N_STATES; i++)
-        dx[i] = c->s.v[DERIVATIVE_VR[i]];
-    return RT_OK;
-}
-
-static Status get_nominals(void *comp, const char *function, double x_nominal[], size_t nx, int mask)
-{
-    ME_BEGIN(function, mask);
-    if (nx != N_STATES)
-        return wrong_nx(c, function, nx);
-    NOT_NULL(function, x_nominal);
-    for (int i = 0; i < N_STATES; i++)
-        x_nominal[i] = 1.0;
-    return RT_OK;
-}
-
-static Status get_event_indicators(void *comp, const char *function, size_t ni)
-{
-    ME_BEGIN(function, INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
-    return ni ? FAIL("%s: ni = %u: the FMU has no event indicators", function, (unsigned)ni) : RT_OK;
-}
-
-static Status enter_event_mode(void *comp, const char *function)
-{
-    ME_BEGIN(function, EVENT_MODE | CONTINUOUS_TIME_MODE);
-    c->s.phase = EVENT_MODE;
-    return RT_OK;
-}
-
-static Status enter_continuous_time_mode(void *comp, const char *function)
-{
-    ME_BEGIN(function, EVENT_MODE);
-    c->s.phase = CONTINUOUS_TIME_MODE;
-    return RT_OK;
-}
-
-/* A state at the body-123 singularity asks the host to end the simulation (the derivatives
-   would divide by cos q5 = 0), with the reason in the log. The flags are the caller's
-   (never NULL: the layer checks the host's pointers). */
-static Status completed_integrator_step(void *comp, const char *function, int *enter_event_mode,
-                                        int *terminate_simulation)
-{
-    char message[512];
-    ME_BEGIN(function, CONTINUOUS_TIME_MODE);
-    *enter_event_mode = 0;
-    *terminate_simulation = 0;
-    if (!model_check_state(c->s.v, message, sizeof message)) {
-        logf_(c, RT_DISCARD, "%s at t = %.17g s: %s: the simulation must end", function, c->s.time, message);
-        *terminate_simulation = 1;
-    }
-    return RT_OK;
-}
-
-static int index_in(const unsigned *table, int n, unsigned vr)
-{
-    for (int k = 0; k < n; k++)
-        if (table[k] == vr)
-            return k;
-    return -1;
-}
-
-/* d unknown / d known from the symbolic Jacobian J of the derivation: for a state
-   derivative its entry (a state that no derivative depends on, q7, has a zero column; a
-   derivative that is a constant, u7, a zero row); for an output that is a state, 1 by
-   itself. */
-static double partial(const double *J, unsigned unknown, unsigned known)
-{
-    int s = index_in(DERIVATIVE_VR, N_STATES, unknown);
-    double d = 0.0;
-    if (s < 0)
-        return unknown == known ? 1.0 : 0.0;
-    for (int e = 0; e < N_JACOBIAN && STATE_ROW[s] >= 0; e++)
-        if (J_ROW[e] == STATE_ROW[s] && KNOWN_VR[J_COL[e]] == known)
-            d += J[e];
-    return d;
-}
-
-/* Directional (sensitivity_i = sum_j d unknown_i/d known_j seed_j) or, *adjoint*,
-   adjoint derivatives (sensitivity_j = sum_i seed_i d unknown_i/d known_j) of state
-   derivatives and outputs that are states by continuous states and inputs. */
-static Status partial_derivatives(void *comp, const char *function, int mask, int adjoint, const unsigned unknowns[],
-                                  size_t nu, const unsigned knowns[], size_t nk, const double seed[],
-                                  double sensitivity[])
-{
-    char message[512];
-    double J[N_JACOBIAN > 0 ? N_JACOBIAN : 1];
-    BEGIN(function, mask);
-    if (!c->model_exchange) /* the Co-Simulation interface does not provide them */
-        return FAIL("%s: the instance is Co-Simulation; partial derivatives are provided in Model Exchange",
-                    function);
-    if (nu && !unknowns)
-        return FAIL("%s: argument unknowns must not be NULL", function);
-    if (nk && !knowns)
-        return FAIL("%s: argument knowns must not be NULL", function);
-    if ((adjoint ? nu : nk) && !seed)
-        return FAIL("%s: argument seed must not be NULL", function);
-    if ((adjoint ? nk : nu) && !sensitivity)
-        return FAIL("%s: argument sensitivity must not be NULL", function);
-    for (size_t j = 0; j < nk; j++)
-        if (knowns[j] >= N_VARS || (index_in(KNOWN_VR, N_KNOWN, knowns[j]) < 0 &&
-                                    index_in(STATE_VR, N_STATES, knowns[j]) < 0))
-            return FAIL("%s: value reference %u is not a continuous state or an input", function, (unsigned)knowns[j]);
-    for (size_t i = 0; i < nu; i++)
-        if (unknowns[i] >= N_VARS || (index_in(DERIVATIVE_VR, N_STATES, unknowns[i]) < 0 &&
-                                      index_in(STATE_VR, N_STATES, unknowns[i]) < 0))
-            return FAIL("%s: value reference %u is not a state derivative or an output that is a state", function,
-                        (unsigned)unknowns[i]);
-    if (!model_check_state(c->s.v, message, sizeof message)) {
-        logf_(c, RT_DISCARD, "%s at t = %.17g s: %s", function, c->s.time, message);
-        return RT_DISCARD;
-    }
-    model_jacobian(c->s.v, J);
-    for (size_t k = 0; k < (adjoint ? nk : nu); k++)
-        sensitivity[k] = 0.0;
-    for (size_t i = 0; i < nu; i++)
-        for (size_t j = 0; j < nk; j++) {
-            double d = partial(J, unknowns[i], knowns[j]);
-            if (adjoint)
-                sensitivity[j] += seed[i] * d;
-            else
-                sensitivity[i] += d * seed[j];
-        }
-    return RT_OK;
-}
-#endif
+#include "model_exchange.h"
