@@ -276,6 +276,9 @@ _REFERENCES = (
     Variable("q3_ref", "input", "continuous", "m", "Reference for q3 (up)", 0.0),
     Variable("q6_ref", "input", "continuous", "rad", "Reference for the yaw q6", 0.0),
 )
+#: The commands: calculated at initialization (and, as the InitialUnknowns say, whenever an
+#: input or a parameter is set in Instantiated or Initialization Mode) from the measured state,
+#: the references and every parameter; then sampled at each step's start (no feedthrough).
 _COMMANDS = tuple(
     Variable(v.name, "output", "continuous", v.unit, f"Command: {v.description[0].lower()}{v.description[1:]}",
              None, "calculated", depends_on=tuple(m.name for m in _MEASURED + _REFERENCES))
@@ -315,6 +318,9 @@ CONTROLLER = Table((
     _gain("v_max", "m/s", 3.0, "Largest speed of the shaped position reference (the reference shaper)", (1e-06, 100.0)),
     _gain("a_max", "m/s2", 2.5, "Largest acceleration of the shaped position reference, fed forward", (1e-06, 100.0)),
 ))
+# the commands depend on every parameter too (FMI 2.0 section 2.2.8: knowns with initial="exact")
+CONTROLLER = Table(tuple(replace(v, depends_on=(*CONTROLLER.names("parameter"), *v.depends_on))
+                         if v in _COMMANDS else v for v in CONTROLLER))
 
 #: The reference player: piecewise-constant references read from a CSV file.
 REFERENCES = Table(tuple(

@@ -38,7 +38,7 @@ def _structure(table: Table, derivative_dependencies: dict | None):
     me = derivative_dependencies is not None
     outputs = [(v, ()) for v in table if v.causality == "output"]
     derivatives = [(v, sorted(derivative_dependencies[v.name], key=table.vr)) for v in table if me and v.derivative]
-    initial = [(v, None if v.causality == "local" else v.depends_on)   # a derivative: of everything known
+    initial = [(v, None if v.causality == "local" else sorted(v.depends_on, key=table.vr))   # a derivative: all
                for v in table if (v.causality == "output" or v.derivative and me) and v.initial != "exact"]
     return outputs, derivatives, initial
 

@@ -192,6 +192,12 @@ class ControllerHooks(Hooks):
             self._command(0.0)
         return message
 
+    def update_calculated(self):
+        """Before initialization ends: the commands initialization would give (the
+        InitialUnknowns' dependencies), unless a parameter breaks a rule (the exit refuses)."""
+        self.initialize(0.0)
+        return ""
+
     def tuned(self):
         return self._bind()
 

@@ -13,7 +13,6 @@ static void *model_instantiate(const char *resources, char *msg, size_t n)
 
 static void model_free(void *m) { (void)m; }
 
-static void model_update_calculated(void *m, double *v) { (void)m; (void)v; }
 
 static void model_started(void *m, double *v, double *w, double start) { (void)m; (void)v; (void)w; (void)start; }
 
@@ -29,7 +28,7 @@ static void command(double *v, double *w, double h, int advance)
 }
 
 /* the state at initialization, as FlightController.start: no integral, the shaper at the
-   measured position and velocity */
+   measured position and velocity; the commands from it */
 static int model_initialize(void *m, double *v, double *w, double tol, char *msg, size_t n)
 {
     (void)m; (void)tol; (void)msg; (void)n;
@@ -40,6 +39,17 @@ static int model_initialize(void *m, double *v, double *w, double tol, char *msg
         w[3 + i] = v[SHAPER_START_VR[i]];
     command(v, w, 0.0, 0);
     return 1;
+}
+
+/* Before initialization ends the commands are those it would give, from the inputs and
+   parameters set so far, as the InitialUnknowns' dependencies say (FMI 2.0 section 2.2.8,
+   FMI 3.0 section 2.4.8); parameters that break a rule leave them (the exit refuses). */
+static void model_update_calculated(void *m, double *v)
+{
+    char msg[512];
+    double w[N_INTERNAL];
+    if (model_check_parameters(v, msg, sizeof msg))
+        model_initialize(m, v, w, 0.0, msg, sizeof msg);
 }
 
 static int model_tuned(void *m, const double *v, double *w, char *msg, size_t n)
