@@ -156,7 +156,8 @@ def _logging(version, fmu_file, unzip_dir):
         h.debug_logging(c, False, ["logStatusError"])
     errors_logged(c, "after Error off")
     assert h.debug_logging(c, True) == OK
-    for label, categories in (("unknown", ["logStatusError", "logEverything"]), ("NULL entry", ["logStatusError", None])):
+    for label, categories in (("unknown", ["logStatusError", "logEverything"]),
+                              ("NULL entry", ["logStatusError", None])):
         h.log.clear()
         out[label] = h.debug_logging(c, False, categories), h.messages()
     errors_logged(c, "after refused")
@@ -227,6 +228,7 @@ def _model_exchange_time(version, fmu_file, unzip_dir):
     out["before the last event"] = h.set_time(c, 3.9)
     out["at it"] = h.set_time(c, 4.0)
     out["at stopTime"] = h.set_time(c, 10.0), h.derivatives(c)[0]
+    out["an integrator's trial past it"] = h.set_time(c, 10.4)        # within 5% of the run (9 s)
     out["past stopTime"] = h.set_time(c, 12.0), h.get(c, "time")[1] if version == 3 else None
     out["messages"] = h.messages()
     h.free(c)
@@ -242,9 +244,10 @@ def test_model_exchange_time_only_forward_within_the_experiment(built, unzipped_
     assert r["after the second-last step"] == OK and r["before it"] == ERROR
     assert "before the time of the second-last" in r["messages"]
     assert r["before the last event"] == ERROR and r["at it"] == OK and "of the last event mode" in r["messages"]
-    assert r["at stopTime"] == (OK, OK) and r["past stopTime"][0] == ERROR and "past stopTime = 10.0" in r["messages"]
+    assert r["at stopTime"] == (OK, OK) and r["an integrator's trial past it"] == OK
+    assert r["past stopTime"][0] == ERROR and "past stopTime = 10.0 s by more than 5" in r["messages"]   # FMI 2.0: %%
     if version == 3:
-        assert r["past stopTime"][1] == [10.0]
+        assert r["past stopTime"][1] == [10.4]
 
 
 # ---- rule 6: ranges, and outputs and derivatives that cannot be finite ----------------------
@@ -271,7 +274,8 @@ def test_parameters_out_of_range_are_refused_and_an_infinite_output_is_a_refused
     assert "parameter omega_MR = 1e+306: must be between -1000 and 1000 rad/s" in r["omega_MR = 1e306"][1]
     assert r["m_F = 1e308"] == ERROR and r["in range"] == OK
     status, q7, log = r["q7 not finite"]
-    assert status == (DISCARD if version == 2 else WARNING) and q7 == [0.0] and "fmi%dDoStep from t = 0.0 s" % version in log
+    assert status == (DISCARD if version == 2 else WARNING) and q7 == [0.0]
+    assert f"fmi{version}DoStep from t = 0.0 s" in log
     if "native" in key or "fmi3" in key:   # the Python integrator stops at its step floor first
         assert "q7 = inf at its end: an output that cannot be finite" in log, log
 
@@ -355,3 +359,40 @@ def _huge_size(version, fmu_file, unzip_dir):
 def test_sizes_in_messages_are_printed_in_full(built, unzipped_letter, version, key):
     status, log = _run(_huge_size, version, key, built, unzipped_letter)
     assert status == ERROR and "1099511627776 bytes" in log, log
+
+
+# ---- also: the Controller's InitialUnknowns are what it computes in Initialization Mode ----
+CONTROLLERS = [(v, key) for v, key in EVERY if key.endswith("Controller")]
+
+
+def _controller_initialization(version, fmu_file, unzip_dir):
+    h = Host(version, fmu_file, unzip_dir)
+    c = h.instantiate()
+    if version == 2:
+        assert h.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK and h.lib.fmi2EnterInitializationMode(c) == OK
+    else:
+        assert h.lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0) == OK
+    before = h.get(c, "f_MR3", "t_MR1")[1]
+    assert h.set(c, q3_ref=1.0, q4=0.1, m_F=8.0) == OK
+    during = h.get(c, "f_MR3", "t_MR1")[1]
+    assert h.f("ExitInitializationMode")(c) == OK
+    after = h.get(c, "f_MR3", "t_MR1")[1]
+    h.free(c)
+    return before, during, after
+
+
+@pytest.mark.parametrize("version,key", CONTROLLERS)
+def test_the_controller_computes_its_initial_unknowns_in_initialization_mode(built, unzipped_letter, version, key):
+    """Its outputs are InitialUnknowns that depend on every input and parameter (FMI 2.0
+    section 2.2.8, FMI 3.0 section 2.4.8): read in Initialization Mode they are the commands
+    the exit gives; in Step Mode they are sampled at the step's start (dependencies="")."""
+    before, during, after = _run(_controller_initialization, version, key, built, unzipped_letter)
+    assert during == after and during != before and all(map(math.isfinite, during))
+    with zipfile.ZipFile(built[key]) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    names = {(v.get("valueReference") if version == 3 else str(i)): v.get("name")
+             for i, v in enumerate(root.find("ModelVariables"), 1)}
+    unknowns = root.iter("InitialUnknown") if version == 3 else root.find("ModelStructure/InitialUnknowns")
+    for u in unknowns:
+        depends = {names[d] for d in u.get("dependencies").split()}
+        assert {"q3_ref", "q4", "m_F", "Kp_xy"} <= depends, (u.attrib, depends)

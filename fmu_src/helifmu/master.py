@@ -133,7 +133,7 @@ class _FMI3Slave:
         return getattr(self.fmu, name)
 
     def instantiate(self, log_message):
-        self.fmu.instantiate(logMessage=log_message)
+        self.fmu.instantiate(loggingOn=True, logMessage=log_message)   # FMI 3.0: else no message at all
 
     def setupExperiment(self, tolerance=None, startTime=0.0):
         self.experiment = {"tolerance": tolerance, "startTime": startTime}

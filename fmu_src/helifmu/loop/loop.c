@@ -145,7 +145,8 @@ Loop *loop_new(int n, const char **binaries, const int *versions, const char **n
             LOAD(enter3, fmi3EnterInitializationMode) LOAD(exit3, fmi3ExitInitializationMode)
             LOAD(terminate3, fmi3Terminate) LOAD(reset3, fmi3Reset) LOAD(get3, fmi3GetFloat64)
             LOAD(set3, fmi3SetFloat64) LOAD(step3, fmi3DoStep)
-            k->c = k->instantiate3(names[i], guids[i], resources[i], fmi3False, fmi3False, fmi3False, fmi3False,
+            /* loggingOn: FMI 3.0 calls no logMessage at all without it, and the reasons are wanted */
+            k->c = k->instantiate3(names[i], guids[i], resources[i], fmi3False, fmi3True, fmi3False, fmi3False,
                                    NULL, 0, k, logger3, NULL);
             if (!k->c) {
                 snprintf(err, err_size, "%s: %s", names[i],

@@ -55,7 +55,8 @@ def _rule_lines(var, x: str) -> list[str]:
     for condition, text in var.rules():
         c_condition = re.sub(r"\bx\b", x, condition)
         message = c_string(f"parameter {var.name} = %s: {text.replace('%', '%%')}")
-        out.append(f"    if (!({c_condition})) {{ snprintf(msg, n, {message}, repr({x}, buf, sizeof buf)); return 0; }}")
+        out.append(f"    if (!({c_condition})) {{ snprintf(msg, n, {message}, repr({x}, buf, sizeof buf)); "
+                   "return 0; }")
     return out
 
 

@@ -41,10 +41,16 @@ static Status update_derivatives(Instance *c, const char *function)
     if (!c->model_exchange)                                                                 \
     return FAIL("%s: the instance is Co-Simulation (Model Exchange only)", function)
 
+/* An integrator evaluates the derivatives a little past its last output time (fmpy's CVode,
+   which does not set CVODE's stop time, up to 1% of the run past stopTime): as far as this
+   fraction of stopTime - startTime past stopTime is not computing past it. */
+#define STOP_MARGIN 0.05
+
 /* Only in Continuous-Time Mode (FMI 3.0 section 3.2.1; FMI 2.0 section 3.2.3 allows Event
    Mode only to an FMU without continuous states), never before startTime, the last event
    mode or the second-last completed integrator step (FMI 3.0 section 3.2.1, FMI 2.0 section
-   3.2.2), nor past stopTime. */
+   3.2.2), nor past stopTime (FMI 2.0 section 2.1.6, FMI 3.0 section 2.3.2) by more than
+   STOP_MARGIN of the run. */
 static Status set_time(void *comp, const char *function, double time)
 {
     char a[32], b[32];
@@ -61,9 +67,9 @@ static Status set_time(void *comp, const char *function, double time)
     if (time < earliest)
         return FAIL("%s: time = %s s is before %s, %s s: no going back over it", function, repr(time, a, sizeof a),
                     what, repr(earliest, b, sizeof b));
-    if (past_stop(&c->s, time, INFINITY))
-        return FAIL("%s: time = %s s is past stopTime = %s s (no computing past stopTime)", function,
-                    repr(time, a, sizeof a), repr(c->s.stop_time, b, sizeof b));
+    if (past_stop(&c->s, time, INFINITY) && time > c->s.stop_time + STOP_MARGIN * (c->s.stop_time - c->s.start_time))
+        return FAIL("%s: time = %s s is past stopTime = %s s by more than 5%% of the run (no computing past "
+                    "stopTime)", function, repr(time, a, sizeof a), repr(c->s.stop_time, b, sizeof b));
     c->s.time = time;
     return RT_OK;
 }
