@@ -104,10 +104,14 @@ class Instance:
         return self
 
     def init_error(self, **values: float) -> FMICallException:
-        """Initialize with *values* that must be refused; the exception of
-        fmi2ExitInitializationMode (the test asserts it was raised)."""
+        """Initialize with *values* that must be refused; the exception of fmi2SetReal (a
+        parameter's own rules and range are checked when it is set) or else of
+        fmi2ExitInitializationMode (the test asserts one was raised)."""
         self.slave.setupExperiment(startTime=0.0)
-        self.set(**values)
+        try:
+            self.set(**values)
+        except FMICallException as e:
+            return e
         self.slave.enterInitializationMode()
         with pytest.raises(FMICallException) as e:
             self.slave.exitInitializationMode()

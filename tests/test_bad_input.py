@@ -39,28 +39,29 @@ def test_non_finite_value_is_an_error_naming_the_variable(instance, name, value)
 
 @pytest.mark.parametrize("name", ["m_F", "m_MR", "I_F11", "I_F22", "I_F33", "I_MR11"])
 @pytest.mark.parametrize("value", [0.0, -1.0])
-def test_non_positive_mass_or_inertia_fails_exit_initialization(instance, name, value):
+def test_non_positive_mass_or_inertia_is_refused_when_set(instance, name, value):
     heli = instance()
     heli.slave.setupExperiment(startTime=0.0)
-    heli.set(**{name: value})
-    heli.slave.enterInitializationMode()
     with pytest.raises(FMICallException) as e:
-        heli.slave.exitInitializationMode()
-    assert e.value.function == "fmi2ExitInitializationMode" and _status(e) == ERROR
+        heli.set(**{name: value})
+    assert e.value.function == "fmi2SetReal" and _status(e) == ERROR
     msg = "\n".join(_error_messages(heli))
     assert f"parameter {name} = {value!r}: must be positive" in msg
-
-
-def test_coefficient_rule_k4p4(instance):
-    """The K's of (30) must be positive and finite: an overflowing geometry breaks K4p4."""
-    heli = instance()
-    heli.slave.setupExperiment(startTime=0.0)
-    heli.set(d_O_MRO3=1e200)
     heli.slave.enterInitializationMode()
+    heli.slave.exitInitializationMode()                # the refused value was never set
+    assert heli.get(name) == [HELICOPTER[name].start]
+
+
+@pytest.mark.parametrize("name,value", [("d_O_MRO3", 1e200), ("omega_MR", -1e4), ("g", -9.81), ("I_F33", 1e308)])
+def test_a_parameter_out_of_its_range_is_refused_when_set(instance, name, value):
+    """Its range is min and max in modelDescription.xml; an overflowing geometry (which broke
+    K4p4 of eq. (30)) cannot be set."""
+    heli = instance()
     with pytest.raises(FMICallException) as e:
-        heli.slave.exitInitializationMode()
-    assert _status(e) == ERROR
-    assert "coefficient K4p4 = inf of eq. (30): must be positive" in heli.messages()
+        heli.set(**{name: value})
+    low, high = HELICOPTER[name].range
+    assert _status(e) == ERROR and f"parameter {name} = {value!r}: must be between {low:g} and {high:g}" in \
+        heli.messages()
 
 
 def test_error_is_recoverable_with_a_saved_state(instance):

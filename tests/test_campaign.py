@@ -153,7 +153,7 @@ stop_time = 30.0
     status = {(r["Helicopter.m_F"], r["Controller.d_O_TRO1"]): (r["status"], r["message"]) for r in rows}
     assert status[(7.6, -0.91)] == ("ok", "")
     assert status[(-1.0, -0.91)][0] == status[(-1.0, 0.91)][0] == "error"
-    assert "Helicopter: fmi2ExitInitializationMode: parameter m_F = -1.0: must be positive" in status[(-1.0, 0.91)][1]
+    assert "Helicopter: fmi2SetReal: parameter m_F = -1.0: must be positive" in status[(-1.0, 0.91)][1]
     assert status[(7.6, 0.91)][0] == "discard" and "singularity" in status[(7.6, 0.91)][1]
     flipped = next(r for r in rows if r["status"] == "discard")
     assert 20.0 < flipped["end_time"] < 30.0 and flipped["unsettled"] >= 1

@@ -30,7 +30,7 @@ def _one_line_error(r, *words):
 
 
 @pytest.mark.parametrize("args,words", [
-    (["--set", "Helicopter.m_F", "-1"], ["Helicopter: fmi2ExitInitializationMode: parameter m_F = -1.0: must be positive"]),
+    (["--set", "Helicopter.m_F", "-1"], ["Helicopter: fmi2SetReal: parameter m_F = -1.0: must be positive"]),
     (["--set", "Controller.Kp_xy", "-3"], ["Controller:", "parameter Kp_xy = -3.0: must be positive"]),
     (["--set", "Helicopter.u7", "5"], ["Helicopter.u7: calculated by the FMU"]),
     (["--set", "Nope.x", "1"], ["Nope.x: no such variable", "components: Controller, Helicopter, References"]),
