@@ -38,14 +38,18 @@ def _start(v) -> str:
     return "calculated" if v.start is None else f"{v.start:g}"
 
 
+def _range(v) -> str:
+    return f"{v.range[0]:g} .. {v.range[1]:g}" if v.range else ""
+
+
 def markdown_table(table: Table = HELICOPTER) -> str:
     """The variable table as Markdown (value reference, name, causality, variability, unit,
-    start, description)."""
-    rows = ["| vr | name | causality | variability | unit | start | description |",
-            "|---:|---|---|---|---|---:|---|"]
+    start, range (min .. max), description)."""
+    rows = ["| vr | name | causality | variability | unit | start | range | description |",
+            "|---:|---|---|---|---|---:|---|---|"]
     for vr, v in enumerate(table):
         rows.append(f"| {vr} | `{v.name}` | {v.causality} | {v.variability} | {v.unit} | {_start(v)} "
-                    f"| {v.description} |")
+                    f"| {_range(v)} | {v.description} |")
     return "\n".join(rows)
 
 
@@ -62,14 +66,17 @@ fmi2Terminate): fmi2Error, naming the function and the state. A refused call cha
 nothing.</li>
 <li>A NaN or infinite value set for any variable, a value reference out of range, a fixed
 parameter or start value set after initialization: fmi2Error, naming the variable.</li>
-<li>A mass or inertia that is not positive, or K4p4, K5p5, K6p6 not positive: fmi2Error at
-fmi2ExitInitializationMode, naming the parameter and the rule (fix it and exit again).</li>
+<li>A parameter outside its range (min .. max in the table and modelDescription.xml) or
+breaking its rule (masses and inertias positive): fmi2Error when it is set, naming the
+parameter and the rule; K4p4, K5p5, K6p6 not positive, or an initial pitch at the
+singularity: fmi2Error at fmi2ExitInitializationMode (fix it and exit again).</li>
+<li>A step past the stopTime of fmi2SetupExperiment: fmi2Error.</li>
 <li>A communication step size that is not positive, or a communication point that is not
 the FMU's time (a gap or an overlap): fmi2Error.</li>
 <li>|cos q5| &lt; {SINGULARITY_COS:g} (pitch &plusmn;90&deg;, the body-123 singularity of eq. (14)), or a
-step the integrator cannot complete: fmi2Discard; the FMU stays at the start of the step and
-asks to be terminated (fmi2GetBooleanStatus(fmi2Terminated) is true); fmi2SetFMUstate rolls
-back.</li>
+step the integrator cannot complete, or an output that would not be finite: fmi2Discard; the
+FMU stays at the start of the step and asks to be terminated
+(fmi2GetBooleanStatus(fmi2Terminated) is true); fmi2SetFMUstate rolls back.</li>
 <li>An FMU state that is not one of this FMU's (freed, another FMU's, bytes that are not a
 state or hold values that cannot be): fmi2Error.</li>
 </ul>"""),
@@ -99,9 +106,9 @@ def helicopter_sections():
 def controller_sections():
     from .. import controller
     return (("Control law", _pre(controller.__doc__)), _timing(),
-            ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A gain or limit "
-             "that breaks its rule (see the table): fmi2Error at fmi2ExitInitializationMode, or "
-             "when it is tuned (the old value is kept).</p>"))
+            ("Errors", "<p>A NaN or infinite value: fmi2Error naming the variable. A parameter "
+             "outside its range or breaking its rule (see the table): fmi2Error when it is set "
+             "(the old value is kept).</p>"))
 
 
 def references_sections():
