@@ -6,11 +6,66 @@ with ``--debug`` among the arguments the traceback is shown instead.
 """
 from __future__ import annotations
 
+import argparse
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 
 
 class UserError(ValueError):
     """A mistake of the user's; the message names the thing and the rule."""
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` with each default said once: ``(default: X)`` added only where the help
+    does not say its default already and there is one to say (not None, False or [])."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default:" in text or "%(default)" in text or action.default in (None, False, [], argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
+
+
+_interrupted = False
+
+
+def interrupted() -> bool:
+    """Whether Ctrl-C was pressed inside :func:`deferred_interrupt`."""
+    return _interrupted
+
+
+def check_interrupt():
+    """Raise KeyboardInterrupt if Ctrl-C was pressed inside :func:`deferred_interrupt`."""
+    if _interrupted:
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def deferred_interrupt():
+    """Ctrl-C only noted (a second one interrupts at once), so that it does not land inside the
+    Python code of an FMU (which would report it as the FMU's own error): the caller checks
+    :func:`check_interrupt` between steps."""
+    global _interrupted
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def note(signum, frame):
+        global _interrupted
+        if _interrupted:
+            raise KeyboardInterrupt
+        _interrupted = True
+
+    _interrupted = False
+    old = signal.signal(signal.SIGINT, note)
+    try:
+        yield
+        check_interrupt()
+    finally:
+        signal.signal(signal.SIGINT, old)
+        _interrupted = False
 
 
 def named_numbers(pairs, option: str = "--set") -> dict[str, float]:

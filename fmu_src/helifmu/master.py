@@ -20,13 +20,13 @@ component at every communication point, named ``Component.variable``.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import sys
 import tempfile
 import time as _time
 import zipfile
+from xml.etree import ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,7 +37,12 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error, fmi2Warning)
 
 from .cli import UserError
+from .figure import plot
+from .sinks import PLOT_POINTS, SINKS, CsvSink, MatSink, MemorySink, ParquetSink, Recorder, sink_for
 from .ssp import System, read_ssp
+
+__all__ = ["Master", "Result", "plot", "loop_of", "PLOT_POINTS", "SINKS", "CsvSink", "MatSink", "MemorySink",
+           "ParquetSink", "read_table"]
 
 ORDERINGS = ("gauss-seidel", "jacobi")
 ENGINES = ("auto", "compiled", "fmpy")
@@ -57,6 +62,8 @@ class Result:
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
     parameters: dict | None = None   # every component's parameters after initialization
     engine: str = "fmpy"   # which engine ran it (Master's engine)
+    steps: list | None = None   # the step metrics, from every step (helifmu.stepstream)
+    n_steps: int = 0   # the communication steps done
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -329,6 +336,8 @@ class Master:
             raise UserError(f"{self.ssp}: no such file" + (" (python build_fmu.py builds it)" if built_here else ""))
         try:
             self.system: System = read_ssp(self.ssp)
+        except ElementTree.ParseError as e:
+            raise UserError(f"{self.ssp}: its SystemStructure.ssd is not well-formed XML ({e})") from None
         except (zipfile.BadZipFile, KeyError, AttributeError) as e:
             raise UserError(f"{self.ssp} is not an SSP 1.0 archive (a zip with a SystemStructure.ssd): "
                             f"{e}") from None
@@ -346,9 +355,9 @@ class Master:
         Parameters
         ----------
         sink : object, optional
-            Where the results go as the run goes (:class:`CsvSink`, :class:`MatSink`):
-            ``open(names, n_rows)``, ``write(t, row)``, ``close()``. Default: kept in memory
-            and returned in the :class:`Result`.
+            Where the results go as the run goes (:mod:`helifmu.sinks`: CSV, .mat, Parquet):
+            ``open(names, n_rows)``, ``write_many(times, rows)``, ``close()``. Default: kept
+            in memory and returned in the :class:`Result`.
         output_interval : float, optional
             Record every this many seconds, a multiple of the step size (default: every step).
         real_time : bool
@@ -360,7 +369,8 @@ class Master:
         -------
         Result
             With a sink, its ``time`` and ``values`` are the sink's thinned copy (at most
-            :data:`PLOT_POINTS` rows, for the figure).
+            :data:`PLOT_POINTS` rows, for the figure); its ``steps`` (the step metrics) and
+            ``n_steps`` come from every step of the run.
         """
         stop = stop_time if stop_time is not None else self.system.stop_time
         if stop is None:
@@ -368,12 +378,14 @@ class Master:
         start, h = self.system.start_time, self.step_size
         if not (np.isfinite(stop) and stop > start):
             raise UserError(f"stop time {stop!r} s: must be after the start time {start!r} s")
-        n_steps = int(round((stop - start) / h))
+        n_steps = whole_steps(start, stop, h)
         if n_steps < 1:
             raise UserError(f"stop time {stop!r} s: not one step of {h!r} s after the start time {start!r} s")
         every = 1
         if output_interval is not None:
             every = int(round(output_interval / h))
+            if not output_interval > 0:
+                raise UserError(f"output interval {output_interval!r} s: must be positive")
             if not (every >= 1 and abs(every * h - output_interval) <= 1e-9 * output_interval):
                 raise UserError(f"output interval {output_interval!r} s: must be a multiple of the step size {h!r} s")
         sink = sink if sink is not None else MemorySink()
@@ -385,6 +397,9 @@ class Master:
             if unknown:
                 raise UserError(f"--model-exchange {', '.join(unknown)}: no such component "
                                 f"(components: {', '.join(self.system.components)})")
+            missing = [f"{n} ({src})" for n, src in self.system.components.items() if not (work / "ssp" / src).is_file()]
+            if missing:
+                raise UserError(f"{self.ssp}: the FMU of {', '.join(missing)} is not in the archive")
             comps = [_Component(n, work / "ssp" / src, work / "fmus", n in self.model_exchange, self.tolerance)
                      for n, src in self.system.components.items()]
             if self.references is not None:
@@ -450,9 +465,12 @@ class Master:
         calls = []
         for full, value in self.parameters.items():
             comp, _, var = full.partition(".")
-            if comp not in by_name or var not in by_name[comp].vr:
-                known = ", ".join(sorted(by_name)) if comp not in by_name else f"variables of {comp}: see its documentation"
-                raise UserError(f"{full}: no such variable in the system ({'components: ' + known if comp not in by_name else known})")
+            if comp not in by_name:
+                raise UserError(f"{full}: no such variable in the system (components: {', '.join(sorted(by_name))})")
+            if var not in by_name[comp].vr:
+                settable = [v.name for v in by_name[comp].md.modelVariables if v.causality in ("parameter", "input")
+                            or (v.causality == "output" and v.initial == "exact")]
+                raise UserError(f"{full}: no such variable in the system (what {comp} can set: {', '.join(settable)})")
             if by_name[comp].md.modelVariables[by_name[comp].vr[var]].causality == "output" and \
                     by_name[comp].md.modelVariables[by_name[comp].vr[var]].initial != "exact":
                 raise UserError(f"{full}: calculated by the FMU, it cannot be set")
@@ -483,7 +501,7 @@ class Master:
         for c in comps:
             c.phase = "compiled"   # the loop frees its own instances
         names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
-        stopped, parameters, initialized = None, {}, False
+        stopped, parameters, initialized, rec = None, {}, False, None
         bar = _Progress(start, start + n_steps * h) if progress else None
         try:
             try:
@@ -497,8 +515,8 @@ class Master:
                     if names_p and c.table is None:
                         parameters.update({f"{c.name}.{n}": v for n, v in
                                            zip(names_p, loop.get(i, [c.vr[n] for n in names_p]))})
-                sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
-                sink.write(start, loop.values())
+                rec = Recorder(sink, names, n_steps, start, h, every)
+                rec.first(loop.values())
                 chunk = max(every, (2000 // every) * every)
                 rows = np.empty((chunk, len(names)))
                 for k0 in range(0, n_steps, chunk):
@@ -513,9 +531,7 @@ class Master:
                         stopped = (f"{comps[e.component].name} refused the step from t = {t!r} s ({how}): "
                                    f"the run ends there ({e.message})")
                         n = loop.done
-                    ks = np.arange(k0, k0 + n)
-                    keep = ((ks + 1) % every == 0) | (ks + 1 == n_steps)
-                    sink.write_many(start + (ks[keep] + 1) * h, rows[:n][keep])
+                    rec.steps(k0, rows[:n])
                     if bar:
                         bar.update(start + (k0 + n) * h)
                     if stopped:
@@ -531,9 +547,9 @@ class Master:
                 loop.terminate()
             spent = loop.step_times()
             loop.free()
-            time, values = sink.close() if initialized else (np.zeros(0), {})
+            time, values, steps = rec.close() if rec is not None else (np.zeros(0), {}, None)
         return Result(time, values, _time.perf_counter() - t_wall, {c.name: spent[i] for i, c in enumerate(comps)},
-                      stopped, None, parameters, "compiled")
+                      stopped, None, parameters, "compiled", steps, rec.done if rec is not None else 0)
 
     def _simulate(self, comps, start, h, n_steps, progress, sink, every, real_time=False):
         t_wall = _time.perf_counter()
@@ -560,8 +576,8 @@ class Master:
                 parameters.update({f"{c.name}.{n}": v for n, v in
                                    zip(names_p, c.slave.getReal([c.vr[n] for n in names_p]))})
         names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
-        sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
-        sink.write(start, [v for c in comps for v in c.values])
+        rec = Recorder(sink, names, n_steps, start, h, every)
+        rec.first([v for c in comps for v in c.values])
         bar = _Progress(start, start + n_steps * h) if progress else None
         jacobi_started = self.initial_exchange
         clock = _time.perf_counter
@@ -600,8 +616,7 @@ class Master:
                     stopped = (f"{c.name} refused the step from t = {t!r} s ({how}): the run ends "
                                f"there ({c.refusal(e).split(': ', 1)[1]})")
                     break
-                if (k + 1) % every == 0 or k + 1 == n_steps:
-                    sink.write(start + (k + 1) * h, [v for c in comps for v in c.values])
+                rec.step(k, [v for c in comps for v in c.values])
                 if pacer:
                     pacer.end(k)
                 if bar:
@@ -609,10 +624,20 @@ class Master:
         finally:
             if bar:
                 bar.close()
-            time, values = sink.close()
+            time, values, steps = rec.close()
         return Result(time, values, _time.perf_counter() - t_wall,
                       {c.name: spent[i] for i, c in enumerate(comps)}, stopped, pacer.report() if pacer else None,
-                      parameters)
+                      parameters, "fmpy", steps, rec.done)
+
+
+def whole_steps(start: float, stop: float, h: float) -> int:
+    """The number of steps of *h* from *start* to *stop*; a :class:`UserError` if *h* does not
+    divide the span (within 1e-9 relative)."""
+    n_steps = int(round((stop - start) / h))
+    if n_steps >= 1 and abs(n_steps * h - (stop - start)) > 1e-9 * max(1.0, abs(stop - start)):
+        raise UserError(f"step size {h!r} s does not divide the run from {start!r} to {stop!r} s "
+                        f"({(stop - start) / h:.2f} steps): choose one that does, or another stop time")
+    return n_steps
 
 
 def loop_of(comps, record=None):
@@ -636,13 +661,16 @@ def loop_of(comps, record=None):
 
 
 class _Pacer:
-    """Real-time pacing: step k may not end before k + 1 steps of wall time from the start;
-    the task execution time of a step (its FMI calls and recording, before any wait) is
-    measured, and a step that ends after its deadline is an overrun (the next one starts
-    at once: the loop catches up instead of drifting)."""
+    """Real-time pacing: step k may not end before k + 1 steps of wall time from the start.
+    The task execution time of a step (its FMI calls and recording, before any wait) is
+    measured; a step whose task execution time exceeds the step size is an overrun. A step
+    that ends after its deadline (an overrun, or earlier ones that ran late) starts the next
+    at once: the loop catches up instead of drifting. The jitter is how late each wait
+    wakes up after its deadline."""
 
     def __init__(self, h: float, n_steps: int):
         self.h, self.t0, self.tet, self.overruns = h, _time.perf_counter(), np.empty(n_steps), 0
+        self.late = np.zeros(n_steps)
         self.k = 0
 
     def begin(self, k):
@@ -651,158 +679,26 @@ class _Pacer:
     def end(self, k):
         now = _time.perf_counter()
         self.tet[k], self.k = now - self.started, k + 1
+        if self.tet[k] > self.h:
+            self.overruns += 1
         deadline = self.t0 + (k + 1) * self.h
         if now > deadline:
-            self.overruns += 1
             return
         while True:   # sleep most of the way, then wait out the rest
             left = deadline - _time.perf_counter()
             if left <= 0:
                 break
             _time.sleep(left - 0.0005 if left > 0.001 else 0)
+        self.late[k] = _time.perf_counter() - deadline
 
     def report(self) -> dict:
-        tet = self.tet[:self.k]
+        tet, late = self.tet[:self.k], self.late[:self.k]
         return {"steps": int(self.k), "step_size_s": self.h, "wall_time_s": _time.perf_counter() - self.t0,
                 "tet_mean_s": float(tet.mean()) if len(tet) else 0.0,
                 "tet_p99_s": float(np.percentile(tet, 99)) if len(tet) else 0.0,
-                "tet_max_s": float(tet.max()) if len(tet) else 0.0, "overruns": int(self.overruns)}
-
-
-#: The most rows a sink keeps in memory for the figure.
-PLOT_POINTS = 20000
-
-
-def _columns(rows, names):
-    """``(time, {name: values})`` of rows ``(t, value, ...)``."""
-    data = np.array(rows, dtype=float).reshape(-1, len(names) + 1)
-    return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(names)}
-
-
-class _Sink:
-    def write_many(self, times, rows):
-        """Rows ``rows[i]`` at ``times[i]``."""
-        for t, row in zip(times, rows):
-            self.write(float(t), row)
-
-
-class MemorySink(_Sink):
-    """Keeps every row written: the Result of :meth:`Master.run` without a file."""
-
-    def open(self, names, n_rows):
-        self.names, self.rows, self.blocks = names, [], []
-
-    def write(self, t, row):
-        self.rows.append((t, *row))
-
-    def write_many(self, times, rows):
-        if self.rows:
-            self.blocks.append(np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1))
-            self.rows = []
-        self.blocks.append(np.column_stack([times, rows]))
-
-    def close(self):
-        if self.rows:
-            self.blocks.append(np.array(self.rows, dtype=float).reshape(-1, len(self.names) + 1))
-        data = np.vstack(self.blocks) if self.blocks else np.zeros((0, len(self.names) + 1))
-        return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
-
-
-class _Thinned(_Sink):
-    """A file sink's copy of at most PLOT_POINTS rows (every k-th), for the figure."""
-
-    def _thin_open(self, names, n_rows):
-        self.names, self._k, self._i, self._kept = names, max(1, -(-n_rows // PLOT_POINTS)), 0, []
-
-    def _thin(self, t, row):
-        if self._i % self._k == 0:
-            self._kept.append((t, *row))
-        self._i += 1
-
-    def _thin_many(self, data):
-        first = (-self._i) % self._k   # the first of these rows that is a k-th
-        self._kept += list(data[first::self._k])
-        self._i += len(data)
-
-    def _thin_close(self):
-        return _columns(self._kept, self.names)
-
-
-class CsvSink(_Thinned):
-    """Rows written to *path* as they come: a plain header ``time,Component.variable,...``,
-    then one line per recorded time, 17 significant digits."""
-
-    def __init__(self, path):
-        self.path = Path(path)
-
-    def open(self, names, n_rows):
-        self._thin_open(names, n_rows)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.f = open(self.path, "w", newline="")
-        self.f.write(",".join(["time", *names]) + "\n")
-
-    def write(self, t, row):
-        self.f.write(",".join(f"{x:.17g}" for x in (t, *row)) + "\n")
-        self._thin(t, row)
-
-    def write_many(self, times, rows):
-        from . import loop
-
-        data = np.column_stack([times, rows])
-        if loop.available():   # the same text, formatted in C
-            self.f.flush()
-            self.f.buffer.write(loop.csv_lines(data))
-        else:
-            line = ",".join(["%.17g"] * data.shape[1]) + "\n"
-            self.f.write("".join(line % tuple(r) for r in data.tolist()))
-        self._thin_many(data)
-
-    def close(self):
-        self.f.close()
-        return self._thin_close()
-
-
-class MatSink(_Thinned):
-    """A MATLAB file (v5): ``time`` and one struct per component, ``Helicopter.q1`` as in the
-    SSP. Rows go to a scratch file beside it as they come, then column by column into it."""
-
-    def __init__(self, path):
-        self.path = Path(path)
-
-    def open(self, names, n_rows):
-        self._thin_open(names, n_rows)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.raw_path = self.path.with_suffix(".rows.tmp")
-        self.f = open(self.raw_path, "wb")
-        self.n = 0
-
-    def write(self, t, row):
-        self.f.write(np.array((t, *row), dtype="<f8").tobytes())
-        self.n += 1
-        self._thin(t, row)
-
-    def write_many(self, times, rows):
-        data = np.column_stack([times, rows]).astype("<f8")
-        self.f.write(data.tobytes())
-        self.n += len(data)
-        self._thin_many(data)
-
-    def close(self):
-        from scipy.io import savemat
-
-        self.f.close()
-        data = np.memmap(self.raw_path, dtype="<f8", mode="r", shape=(self.n, len(self.names) + 1))
-        structs: dict = {"time": np.array(data[:, 0])}
-        for i, name in enumerate(self.names):
-            comp, var = name.split(".", 1)
-            structs.setdefault(comp, {})[var] = np.array(data[:, i + 1])
-        savemat(self.path, structs, long_field_names=True)
-        del data
-        self.raw_path.unlink()
-        return self._thin_close()
-
-
-SINKS = {".csv": CsvSink, ".mat": MatSink}
+                "tet_max_s": float(tet.max()) if len(tet) else 0.0, "overruns": int(self.overruns),
+                "jitter_mean_s": float(late.mean()) if len(late) else 0.0,
+                "jitter_max_s": float(late.max()) if len(late) else 0.0}
 
 
 class _Progress:
@@ -830,230 +726,18 @@ class _Progress:
         sys.stderr.flush()
 
     def close(self):
+        if self.shown == self.t0 and self.t <= self.start:   # nothing ran (an error before the first step)
+            return
         self.update(self.t, final=True)
         if self.tty:
             sys.stderr.write("\n")
 
 
-def plot(result: Result, path: Path, title: str = "") -> Path:
-    """The figure of a helicopter loop (PNG): positions and attitude (degrees) against the
-    references; the tracking errors (cm, degrees); the tilt against tilt_max; velocities;
-    the commands with their saturation limits; the step-response numbers of every step
-    beside them. Any other system: each output against time."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .metrics import step_metrics, table
-
-    t, v = result.time, result.values
-    if "Helicopter.q1" not in v or "Controller.f_MR3" not in v:
-        return _plot_outputs(result, path, title)
-    deg = np.degrees
-    p = result.parameters or {}
-    fig, axes = plt.subplots(5, 3, figsize=(15, 16), sharex=True)
-
-    def ref(name):
-        return v.get(f"References.{name}")
-
-    for ax, n in zip(axes[0], ("q1", "q2", "q3")):
-        ax.plot(t, v[f"Helicopter.{n}"], label=n)
-        if ref(f"{n}_ref") is not None:
-            ax.plot(t, ref(f"{n}_ref"), "--", label=f"{n}_ref")
-        ax.set_ylabel(f"{n} [m]")
-    for ax, n in zip(axes[1], ("q4", "q5", "q6")):
-        ax.plot(t, deg(v[f"Helicopter.{n}"]), label=n)
-        if n == "q6" and ref("q6_ref") is not None:
-            ax.plot(t, deg(ref("q6_ref")), "--", label="q6_ref")
-        ax.set_ylabel(f"{n} [deg]")
-    ax = axes[2][0]
-    if ref("q1_ref") is not None:
-        for n in ("q1", "q2", "q3"):
-            ax.plot(t, 100 * (v[f"Helicopter.{n}"] - ref(f"{n}_ref")), label=f"{n} - {n}_ref")
-        ax.set_ylim(-25, 25)
-    ax.axhspan(-2, 2, color="C2", alpha=0.1, label="±2 cm")
-    ax.set_ylabel("position error [cm]")
-    ax = axes[2][1]
-    if ref("q6_ref") is not None:
-        ax.plot(t, deg((v["Helicopter.q6"] - ref("q6_ref") + np.pi) % (2 * np.pi) - np.pi), label="q6 - q6_ref")
-        ax.set_ylim(-10, 10)
-    ax.axhspan(-1, 1, color="C2", alpha=0.1, label="±1 deg")
-    ax.set_ylabel("yaw error [deg]")
-    ax = axes[2][2]
-    ax.plot(t, deg(np.arccos(np.clip(np.cos(v["Helicopter.q4"]) * np.cos(v["Helicopter.q5"]), -1, 1))), label="tilt")
-    if "Controller.tilt_max" in p:
-        ax.axhline(deg(p["Controller.tilt_max"]), color="C3", ls=":", label="tilt_max")
-    ax.set_ylabel("tilt of f3 from n3 [deg]")
-    ax = axes[3][0]
-    for n in ("u1", "u2", "u3"):
-        ax.plot(t, v[f"Helicopter.{n}"], label=n)
-    if "Controller.v_max" in p:
-        ax.axhline(p["Controller.v_max"], color="C3", ls=":", label="v_max")
-    ax.set_ylabel("velocity of H_O [m/s]")
-    ax = axes[3][1]
-    for n in ("u4", "u5", "u6"):
-        ax.plot(t, deg(v[f"Helicopter.{n}"]), label=n)
-    ax.set_ylabel("angular velocity of F [deg/s]")
-    ax = axes[3][2]
-    ax.axis("off")
-    numbers = table(step_metrics(t, v)).splitlines()
-    text = "\n".join(line.replace("|", " ").replace("---:", "").strip() for line in numbers if "---" not in line)
-    ax.text(0.0, 1.0, "steps (settling: 2 cm, 1 deg)\n" + text, va="top", family="monospace", fontsize=7,
-            transform=ax.transAxes)
-    limits = {"f_MR3": [p.get("Controller.f_MR3_max"), 0.0]}
-    ax = axes[4][0]
-    ax.plot(t, v["Controller.f_MR3"], color="C2", label="f_MR3")
-    for lim in limits["f_MR3"]:
-        if lim is not None:
-            ax.axhline(lim, color="C3", ls=":")
-    ax.set_ylabel("f_MR3 [N] (limits dotted)")
-    ax = axes[4][1]
-    for n in ("t_MR1", "t_MR2", "t_MR3", "t_TR2"):
-        ax.plot(t, v[f"Controller.{n}"], label=n)
-    if "Controller.t_MR_max" in p:
-        for sgn in (1, -1):
-            ax.axhline(sgn * p["Controller.t_MR_max"], color="C3", ls=":")
-    ax.set_ylabel("torques [N.m] (±t_MR_max dotted)")
-    ax = axes[4][2]
-    ax.plot(t, v["Controller.f_TR2"], color="C2", label="f_TR2")
-    if "Controller.f_TR2_max" in p:
-        for sgn in (1, -1):
-            ax.axhline(sgn * p["Controller.f_TR2_max"], color="C3", ls=":")
-    ax.set_ylabel("f_TR2 [N] (±f_TR2_max dotted)")
-    for ax in axes.flat:
-        if ax.axison:
-            ax.grid(True, alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(loc="best", fontsize=7)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    fig.suptitle(title or "Helicopter closed loop")
-    fig.tight_layout(rect=(0, 0, 1, 0.985))
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return Path(path)
-
-
-def _plot_outputs(result: Result, path: Path, title: str) -> Path:
-    import matplotlib.pyplot as plt
-
-    names = list(result.values)[:24]
-    cols = 4
-    fig, axes = plt.subplots(max(1, -(-len(names) // cols)), cols, figsize=(16, 2.5 * -(-len(names) // cols)),
-                             sharex=True, squeeze=False)
-    for ax, n in zip(axes.flat, names):
-        ax.plot(result.time, result.values[n])
-        ax.set_ylabel(n, fontsize=7)
-        ax.grid(True, alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return Path(path)
-
-
-def _parser() -> argparse.ArgumentParser:
-    repo_models = REPO_MODELS
-    ap = argparse.ArgumentParser(
-        prog="helifmu-loop",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-        description="Run an SSP system of co-simulation FMUs (by default the helicopter's closed loop that "
-                    "build_fmu.py writes) with a fixed-step master (its inner loop in C, or on fmpy), and write "
-                    "every output of "
-                    "every FMU as it goes (CSV or MATLAB .mat) and a figure (PNG) beside it. A refused "
-                    "step ends the run with the results so far (exit status 1); a user error is one line "
-                    "(exit status 2).")
-    ap.add_argument("ssp", type=Path, nargs="?", default=repo_models / "HelicopterLoop.ssp",
-                    help="the SSP 1.0 archive to run: components, connections by name, parameter sets")
-    ap.add_argument("--stop-time", type=float, help="end time in s (default: the SSP's DefaultExperiment)")
-    ap.add_argument("--step-size", type=float, default=0.01, help="communication step in s")
-    ap.add_argument("--ordering", choices=ORDERINGS, default="gauss-seidel",
-                    help="gauss-seidel: the components step one after the other in the SSP's order, each "
-                         "from the others' latest outputs; jacobi: all step from the previous step's outputs")
-    ap.add_argument("--parameter-set", help="a parameter set of the SSP (default: the one it binds)")
-    ap.add_argument("--set", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
-                    help="a parameter or start value by its SSP name, e.g. --set Controller.Kp_xy 3 "
-                         "(repeatable; applied after the parameter set)")
-    ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU (default: each FMU's)")
-    ap.add_argument("--model-exchange", action="append", default=[], metavar="COMPONENT",
-                    help="drive this component through its Model Exchange interface: CVode integrates it over each "
-                         "communication step (repeatable; e.g. --model-exchange Helicopter with the native loop)")
-    ap.add_argument("--references", type=Path, metavar="CSV",
-                    help="play this references CSV (header time,q1_ref,q2_ref,q3_ref,q6_ref; as build_fmu.py "
-                         "--references takes) instead of the References FMU: another scenario without a build")
-    ap.add_argument("--engine", choices=ENGINES, default="auto",
-                    help="compiled: the master's inner loop in C (FMI 2.0 and 3.0 Co-Simulation FMUs, Linux; "
-                         "compiled with cc on first use); fmpy: through fmpy's FMU2Slave/FMU3Slave; auto: compiled "
-                         "where it can be (not with --model-exchange or --real-time), else fmpy. The same results")
-    ap.add_argument("--no-initial-exchange", action="store_true",
-                    help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
-    ap.add_argument("-o", "--output", type=Path,
-                    help="results file; its suffix chooses the format: .csv (a plain header "
-                         "time,Component.variable,...) or .mat (MATLAB: time and a struct per component) "
-                         "(default: ./<ssp name>.csv in the current folder)")
-    ap.add_argument("--output-interval", type=float,
-                    help="record every this many s, a multiple of the step size (default: every step)")
-    ap.add_argument("--plot", type=Path, help="the figure, PNG (default: beside the results, .png)")
-    ap.add_argument("--no-plot", action="store_true", help="write no figure")
-    ap.add_argument("--real-time", action="store_true",
-                    help="pace each communication step to the wall clock (a software- or hardware-in-the-loop "
-                         "bench), and report the task execution time per step and the overruns (also in "
-                         "<results>.timing.json)")
-    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
-    return ap
-
-
-def _main(argv) -> int:
-    from .cli import named_numbers
-
-    args = _parser().parse_args(argv)
-    values = named_numbers(args.set)
-    out = args.output or Path.cwd() / f"{args.ssp.stem}.csv"
-    if out.suffix.lower() not in SINKS:
-        raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
-    master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
-                    args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange,
-                    references=args.references, engine=args.engine)
-    result = master.run(args.stop_time, progress=not args.no_progress, sink=SINKS[out.suffix.lower()](out),
-                        output_interval=args.output_interval, real_time=args.real_time)
-    if result.stopped:
-        print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
-    from .metrics import step_metrics, table
-
-    metrics = step_metrics(result.time, result.values)
-    if metrics:
-        import json
-
-        steps_json = out.with_suffix(".steps.json")
-        steps_json.write_text(json.dumps(metrics, indent=1))
-        print(table(metrics))
-    settings = [f"{args.ssp.parent.name}/{args.ssp.name}", args.ordering, f"step {args.step_size:g} s",
-                *([f"references {args.references.name}"] if args.references else []),
-                f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
-                *(f"{n} = {v:g}" for n, v in values.items())]
-    lines = [f"results: {out}" + (f" (steps: {out.with_suffix('.steps.json')})" if metrics else "")]
-    if not args.no_plot:
-        png = plot(result, args.plot or out.with_suffix(".png"), ", ".join(settings))
-        lines.append(f"plot:    {png}")
-    if result.timing:
-        import json
-
-        timing = out.with_suffix(".timing.json")
-        timing.write_text(json.dumps(result.timing, indent=1))
-        tm = result.timing
-        lines.append(f"real time: task execution time per step mean {tm['tet_mean_s'] * 1e6:.0f} µs, 99th "
-                     f"percentile {tm['tet_p99_s'] * 1e6:.0f} µs, max {tm['tet_max_s'] * 1e6:.0f} µs of "
-                     f"{args.step_size * 1e3:g} ms; {tm['overruns']} overruns in {tm['steps']} steps ({timing})")
-    span = result.time[-1] - result.time[0]
-    print(f"{int(round(span / args.step_size))} steps of {args.step_size:g} s in {result.wall_time:.3f} s wall "
-          f"time ({span / max(result.wall_time, 1e-9):.0f}x real time, {result.engine} engine)\n" + "\n".join(lines))
-    return 1 if result.stopped else 0
-
-
 def main(argv=None) -> int:
+    """``helifmu-loop`` (:mod:`helifmu.loopcli`)."""
     from .cli import run
-    return run("helifmu-loop", _main, argv)
+    from .loopcli import run_loop
+    return run("helifmu-loop", run_loop, argv)
 
 
 if __name__ == "__main__":

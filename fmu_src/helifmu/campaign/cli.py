@@ -15,13 +15,14 @@ import argparse
 import logging
 import math
 import os
+import shutil
 import sys
 import tempfile
 import time as _time
 import zipfile
 from pathlib import Path
 
-from ..cli import UserError
+from ..cli import HelpFormatter, UserError
 from .results import Journal, figure, summary
 from .spec import Spec, read_spec
 
@@ -30,12 +31,13 @@ def check(spec: Spec) -> dict:
     """The spec against its SSP (parameter set, variables that exist and can be set,
     references files); the settings that the workers get."""
     from ..fmi.hooks import read_references
-    from ..master import Master, _Component
+    from ..master import Master, _Component, whole_steps
 
     master = Master(spec.ssp, spec.step_size, spec.ordering, spec.parameter_set, tolerance=spec.tolerance)
     if not spec.stop_time > master.system.start_time:
         raise UserError(f"stop_time = {spec.stop_time!r}: must be after the system's start time "
                         f"{master.system.start_time!r}")
+    whole_steps(master.system.start_time, spec.stop_time, spec.step_size)
     with tempfile.TemporaryDirectory(prefix="helifmu_campaign_check_") as tmp:
         with zipfile.ZipFile(spec.ssp) as z:
             z.extractall(Path(tmp) / "ssp")
@@ -123,6 +125,10 @@ def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler
     bar = _Progress(len(todo), progress)
     if todo:
         client, cluster = _client(workers, scheduler)
+        scratch = None
+        if cluster is not None:   # the workers' folders, under one the client removes (also on Ctrl-C)
+            scratch = tempfile.mkdtemp(prefix="helifmu_campaign_")
+            settings = {**settings, "scratch": scratch}
         try:
             n_workers = max(1, len(client.nthreads()))
             ssp = client.scatter(spec.ssp.read_bytes(), broadcast=True, hash=False)
@@ -161,6 +167,8 @@ def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler
             client.close()
             if cluster is not None:
                 cluster.close()
+            if scratch is not None:
+                shutil.rmtree(scratch, ignore_errors=True)
     table, envelopes = journal.finish()
     return table, envelopes, settings["start_time"]
 
@@ -172,13 +180,14 @@ def _ordered(rows: list[dict], spec: Spec, with_reference: bool) -> list[dict]:
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="helifmu-campaign", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        prog="helifmu-campaign", formatter_class=HelpFormatter,
         description="Run a campaign of closed-loop simulations of an SSP system (Monte Carlo draws, parameter "
                     "grids, a battery of references files) on Dask: a local cluster of worker processes, or an "
                     "existing cluster. One row per run, written as the runs finish, with the run's inputs, "
                     "status and metrics (rise, settling, overshoot per reference step; errors after settling; "
-                    "tilt; time in saturation); at the end a summary and a figure beside the results. A bad "
-                    "spec is one line and exit status 2.")
+                    "tilt; time in saturation); at the end a summary and a figure beside the results. Exit "
+                    "status 0, or 1 when more runs failed than --max-failures; a bad spec is one line and exit "
+                    "status 2; Ctrl-C: 130.")
     ap.add_argument("spec", type=Path, help="the campaign, TOML: ssp, stop_time, step_size, ordering, samples, "
                                             "seed, references, parameter_set, timeout, [vary]")
     where = ap.add_mutually_exclusive_group()
@@ -191,6 +200,9 @@ def _parser() -> argparse.ArgumentParser:
                          "go beside it; without --resume an earlier campaign's there are replaced")
     ap.add_argument("--resume", action="store_true",
                     help="keep the runs already in the output (or its .parts folder) and run only the others")
+    ap.add_argument("--max-failures", type=int, default=0, metavar="N",
+                    help="how many runs may fail (status other than ok: discard, error, timeout, exception, "
+                         "crashed) with exit status 0; beyond that the exit status is 1")
     ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     ap.add_argument("--no-plot", action="store_true", help="write no figure")
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
@@ -201,8 +213,12 @@ def _main(argv) -> int:
     args = _parser().parse_args(argv)
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: must be at least 1")
+    if args.max_failures < 0:
+        raise UserError(f"--max-failures {args.max_failures}: must be at least 0")
     spec = read_spec(args.spec)
     output = args.output or Path.cwd() / f"{spec.path.stem}.parquet"
+    if not output.parent.is_dir():
+        raise UserError(f"--output {output}: no folder {output.parent} (create it first)")
     t0 = _time.perf_counter()
     try:
         table, envelopes, start = run_campaign(spec, output, args.workers, args.scheduler, args.resume,
@@ -228,6 +244,13 @@ def _main(argv) -> int:
                      f"{spec.path.name}: {n} runs")
         lines.append(f"figure:  {png}")
     print("\n".join(lines))
+    from .results import texts
+
+    failed = int((texts(table, "status") != "ok").sum()) if n else 0
+    if failed > args.max_failures:
+        print(f"helifmu-campaign: {failed} of {n} runs failed (--max-failures {args.max_failures}); see {summary_path}",
+              file=sys.stderr)
+        return 1
     return 0
 
 

@@ -10,6 +10,7 @@ its status and message: ``discard`` (an FMU refused a step: the run ended there)
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import shutil
 import tempfile
@@ -42,7 +43,9 @@ class Session:
     """One campaign's FMUs in one worker process, reused from run to run."""
 
     def __init__(self, ssp_bytes: bytes, settings: dict):
-        self.dir = Path(tempfile.mkdtemp(prefix="helifmu_campaign_"))
+        scratch = settings.get("scratch")   # the client's folder (a local cluster), removed by the client too
+        self.dir = Path(tempfile.mkdtemp(prefix="helifmu_campaign_",
+                                         dir=scratch if scratch and Path(scratch).is_dir() else None))
         self.ssp = self.dir / "system.ssp"
         self.ssp.write_bytes(ssp_bytes)
         self.settings = settings
@@ -152,6 +155,14 @@ def session(ssp_bytes: bytes, settings: dict) -> Session:
         _SESSIONS.clear()
         _SESSIONS[key] = Session(ssp_bytes, settings)
     return _SESSIONS[key]
+
+
+@atexit.register
+def close_sessions():
+    """Free this worker's FMUs and remove its folders (when the worker process ends)."""
+    for ses in _SESSIONS.values():
+        ses.close()
+    _SESSIONS.clear()
 
 
 def run_chunk(ssp_bytes: bytes, settings: dict, runs: list) -> tuple[list[dict], dict]:

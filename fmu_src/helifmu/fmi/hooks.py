@@ -214,9 +214,13 @@ def read_references(path) -> tuple[list[float], list[list[float]]]:
         Naming the file, the line and the rule.
     """
     names = ["time", *REFERENCES.names("output")]
-    with open(path, newline="") as f:
-        rows = [(n, row) for n, row in enumerate(csv.reader(f), 1)
-                if row and not row[0].lstrip().startswith("#")]
+    try:   # utf-8-sig: a byte order mark (as spreadsheets write it) is not part of the header
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = [(n, row) for n, row in enumerate(csv.reader(f), 1)
+                    if row and not row[0].lstrip().startswith("#")]
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text (CSV) file; the references are a CSV with the header "
+                         f"{','.join(names)}") from None
     if not rows:
         raise ValueError(f"{path}: empty; the header must be {','.join(names)}")
     header = [h.strip() for h in rows[0][1]]

@@ -1,0 +1,150 @@
+"""``helifmu-loop``: the command line of :class:`helifmu.master.Master` (``--help``).
+
+Before anything runs, the output's suffix and folder are checked; the run streams every
+recorded row into the results file; the step metrics come from every step of the run
+(:class:`helifmu.stepstream.StepStream`), the figure from the file sink's thinned copy.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from .cli import HelpFormatter, UserError, deferred_interrupt, named_numbers
+from .master import ENGINES, ORDERINGS, REPO_MODELS, Master, plot
+from .sinks import SINKS, sink_for
+
+#: The largest step, times the attitude loop's natural frequency sqrt(Kp_att), that the
+#: controller is designed for (0.021 s with the default gains; measured: every step of the
+#: scenario settles up to 0.03 s, none of the horizontal ones from 0.04 s on).
+DESIGN_H_OMEGA = 0.25
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="helifmu-loop",
+        formatter_class=HelpFormatter,
+        description="Run an SSP system of co-simulation FMUs (by default the helicopter's closed loop that "
+                    "build_fmu.py writes) with a fixed-step master (its inner loop in C, or on fmpy), and write "
+                    "every output of every FMU as it goes (CSV, MATLAB .mat or Parquet) and a figure (PNG) beside "
+                    "it. A refused step ends the run with the results so far (exit status 1); a user error is one "
+                    "line (exit status 2); Ctrl-C ends the run with 'interrupted' (exit status 130).")
+    ap.add_argument("ssp", type=Path, nargs="?", default=REPO_MODELS / "HelicopterLoop.ssp",
+                    help="the SSP 1.0 archive to run: components, connections by name, parameter sets "
+                         "(default: models/HelicopterLoop.ssp of this checkout)")
+    ap.add_argument("--stop-time", type=float, help="end time in s (default: the SSP's DefaultExperiment)")
+    ap.add_argument("--step-size", type=float, default=0.01,
+                    help="communication step in s; it must divide the run (stop time - start time) into whole "
+                         "steps (else an error, exit status 2); a step beyond what the Controller is designed "
+                         f"for (step x sqrt(Kp_att) > {DESIGN_H_OMEGA}: 0.021 s with its default gains) runs "
+                         "with a one-line warning")
+    ap.add_argument("--ordering", choices=ORDERINGS, default="gauss-seidel",
+                    help="gauss-seidel: the components step one after the other in the SSP's order, each "
+                         "from the others' latest outputs; jacobi: all step from the previous step's outputs")
+    ap.add_argument("--parameter-set", help="a parameter set of the SSP (default: the one it binds)")
+    ap.add_argument("--set", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"),
+                    help="a parameter or start value by its SSP name, e.g. --set Controller.Kp_xy 3 "
+                         "(repeatable; applied after the parameter set)")
+    ap.add_argument("--tolerance", type=float, help="relative tolerance for every FMU (default: each FMU's)")
+    ap.add_argument("--model-exchange", action="append", default=[], metavar="COMPONENT",
+                    help="drive this component through its Model Exchange interface: CVode integrates it over each "
+                         "communication step (repeatable; e.g. --model-exchange Helicopter with the native loop)")
+    ap.add_argument("--references", type=Path, metavar="CSV",
+                    help="play this references CSV (header time,q1_ref,q2_ref,q3_ref,q6_ref; as build_fmu.py "
+                         "--references takes) instead of the References FMU: another scenario without a build")
+    ap.add_argument("--engine", choices=ENGINES, default="auto",
+                    help="compiled: the master's inner loop in C (FMI 2.0 and 3.0 Co-Simulation FMUs, Linux; "
+                         "compiled with cc on first use); fmpy: through fmpy's FMU2Slave/FMU3Slave; auto: compiled "
+                         "where it can be (not with --model-exchange or --real-time), else fmpy. The same results")
+    ap.add_argument("--no-initial-exchange", action="store_true",
+                    help="jacobi: keep the inputs' start values for the first step (as fmpy.ssp does)")
+    ap.add_argument("-o", "--output", type=Path,
+                    help="results file; its suffix chooses the format: .csv (a plain header "
+                         "time,Component.variable,...), .mat (MATLAB: time and a struct per component) or "
+                         ".parquet; its folder must exist (or give --mkdir) "
+                         "(default: ./<ssp name>.csv in the current folder)")
+    ap.add_argument("--mkdir", action="store_true", help="create the output's folder if it does not exist")
+    ap.add_argument("--output-interval", type=float,
+                    help="record every this many s, a positive multiple of the step size (default: every step; "
+                         "the step metrics come from every step whatever this is)")
+    ap.add_argument("--plot", type=Path, help="the figure, PNG (default: beside the results, .png)")
+    ap.add_argument("--no-plot", action="store_true", help="write no figure")
+    ap.add_argument("--real-time", action="store_true",
+                    help="pace each communication step to the wall clock (a software- or hardware-in-the-loop "
+                         "bench), and report the task execution time per step, the overruns (steps whose task "
+                         "execution time exceeded the step) and the wake-up jitter (also in <results>.timing.json)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    return ap
+
+
+def design_warning(h: float, parameters: dict) -> str | None:
+    """A warning if the step *h* is beyond what the Controller's attitude loop is designed for."""
+    kp = parameters.get("Controller.Kp_att")
+    if kp is None or not kp > 0:
+        return None
+    omega = math.sqrt(kp)
+    if h * omega <= DESIGN_H_OMEGA * (1 + 1e-9):
+        return None
+    return (f"warning: step size {h:g} s is beyond the {DESIGN_H_OMEGA / omega:.3g} s the Controller is designed "
+            f"for (step x sqrt(Kp_att) = {h * omega:.2f} > {DESIGN_H_OMEGA}): the loop may not settle or may "
+            f"go unstable")
+
+
+def run_loop(argv) -> int:
+    from .metrics import table
+
+    args = parser().parse_args(argv)
+    values = named_numbers(args.set)
+    if args.output_interval is not None and not (args.output_interval > 0 and math.isfinite(args.output_interval)):
+        raise UserError(f"--output-interval {args.output_interval:g}: must be a positive number of seconds "
+                        f"(a multiple of the step size)")
+    out = args.output or Path.cwd() / f"{args.ssp.stem}.csv"
+    if out.suffix.lower() not in SINKS:
+        raise UserError(f"--output {out}: the suffix chooses the format, one of {', '.join(SINKS)}")
+    if args.mkdir:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if args.plot:
+            args.plot.parent.mkdir(parents=True, exist_ok=True)
+    sink = sink_for(out)
+    if args.plot and not args.plot.parent.is_dir():
+        raise UserError(f"--plot {args.plot}: no folder {args.plot.parent} (create it first, or give --mkdir)")
+    master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
+                    args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange,
+                    references=args.references, engine=args.engine)
+    with deferred_interrupt():
+        result = master.run(args.stop_time, progress=not args.no_progress, sink=sink,
+                            output_interval=args.output_interval, real_time=args.real_time)
+    warning = design_warning(args.step_size, result.parameters or {})
+    if warning:
+        print(f"helifmu-loop: {warning}", file=sys.stderr)
+    if result.stopped:
+        print(f"helifmu-loop: {result.stopped}", file=sys.stderr)
+    metrics = result.steps or []
+    if metrics:
+        out.with_suffix(".steps.json").write_text(json.dumps(metrics, indent=1))
+        print(table(metrics))
+    settings = [f"{args.ssp.parent.name}/{args.ssp.name}", args.ordering, f"step {args.step_size:g} s",
+                *([f"references {args.references.name}"] if args.references else []),
+                f"parameter set {args.parameter_set or master.system.default_set or 'none'}",
+                *(f"{n} = {v:g}" for n, v in values.items())]
+    lines = [f"results: {out}" + (f" (steps: {out.with_suffix('.steps.json')})" if metrics else "")]
+    if not args.no_plot:
+        png = plot(result, args.plot or out.with_suffix(".png"), ", ".join(settings))
+        lines.append(f"plot:    {png}")
+    if result.timing:
+        timing = out.with_suffix(".timing.json")
+        timing.write_text(json.dumps(result.timing, indent=1))
+        tm = result.timing
+        lines.append(f"real time: task execution time per step mean {tm['tet_mean_s'] * 1e6:.0f} µs, 99th "
+                     f"percentile {tm['tet_p99_s'] * 1e6:.0f} µs, max {tm['tet_max_s'] * 1e6:.0f} µs of "
+                     f"{args.step_size * 1e3:g} ms; {tm['overruns']} overruns (task execution time over the step) "
+                     f"in {tm['steps']} steps; wake-up jitter mean {tm['jitter_mean_s'] * 1e6:.0f} µs, max "
+                     f"{tm['jitter_max_s'] * 1e6:.0f} µs ({timing})")
+    wall = result.timing["wall_time_s"] if result.timing else result.wall_time
+    span = result.n_steps * args.step_size
+    print(f"{result.n_steps} steps of {args.step_size:g} s in {wall:.3f} s wall "
+          f"time ({span / max(wall, 1e-9):.0f}x real time, {result.engine} engine)\n" + "\n".join(lines))
+    return 1 if result.stopped else 0
