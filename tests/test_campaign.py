@@ -148,7 +148,8 @@ stop_time = 30.0
 "Helicopter.m_F" = {{ values = [-1.0, 7.6] }}
 "Controller.d_O_TRO1" = {{ values = [-0.91, 0.91] }}
 """)
-    assert main([str(path), "--workers", "2", "--no-progress", "-o", str(tmp_path / "runs.csv")]) == 0
+    assert main([str(path), "--workers", "2", "--no-progress", "-o", str(tmp_path / "runs.csv")]) == 1   # 3 failed
+    assert main([str(path), "--no-progress", "--resume", "--max-failures", "3", "-o", str(tmp_path / "runs.csv")]) == 0
     rows = read_rows(tmp_path / "runs.csv")
     status = {(r["Helicopter.m_F"], r["Controller.d_O_TRO1"]): (r["status"], r["message"]) for r in rows}
     assert status[(7.6, -0.91)] == ("ok", "")

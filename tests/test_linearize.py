@@ -61,3 +61,26 @@ def test_command_writes_json_and_mat(tmp_path):
 def test_unknown_parameter_is_refused():
     with pytest.raises(ValueError, match="unknown parameter"):
         linearize(mass=1.0)
+
+
+def test_the_cached_equations_are_used_not_a_new_derivation(monkeypatch):
+    from helifmu.derivation import kane
+
+    def no(*args, **kwargs):
+        raise AssertionError("derived again")
+
+    monkeypatch.setattr(kane, "derive", no)
+    result = linearize(**PARAMS)
+    assert len(result["A"]) == 12 and result["A"][0][6] == 1.0   # q1' = u1
+
+
+@pytest.mark.parametrize("args,words", [(["-o", "missing/lin.json"], "-o missing/lin.json: no folder missing"),
+                                        (["--mat", "missing/lin.mat"], "--mat missing/lin.mat: no folder missing")])
+def test_output_paths_are_checked_first(tmp_path, monkeypatch, capsys, args, words):
+    import helifmu.linearize as lin_module
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(lin_module, "linearize", lambda **p: (_ for _ in ()).throw(AssertionError("ran")))
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"helifmu-linearize: {words} (create it first)" and not (tmp_path / "missing").exists()

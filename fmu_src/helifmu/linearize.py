@@ -20,21 +20,24 @@ from .variables import DEFAULTS, INPUTS, PARAMETERS, STATES
 
 
 def symbolic():
-    """A and B about hover as sympy matrices in the parameters, and the operating point."""
+    """A and B about hover as sympy matrices in the parameters, and the operating point, from
+    the equations the build keeps (:mod:`helifmu.generated.kane`, generated from the Kane
+    derivation and cached): no derivation again (about 1 s instead of half a minute)."""
     import sympy as sm
 
-    from .derivation.generate import plain
-    from .derivation.kane import derive
+    from .generated.kane import EQUATIONS
 
-    d = derive()
-    t = sm.physics.mechanics.dynamicsymbols._t
-    rhs = [d.qdot[q.diff(t)] for q in d.s.q[:6]] + list(d.udot)
-    rhs = sm.Matrix([plain(e, d.s) for e in rhs])
+    p = {n: sm.Symbol(n, real=True) for n in PARAMETERS}
     x = sm.Matrix([sm.Symbol(n, real=True) for n in STATES])
-    f = sm.Matrix([d.s.f[n] for n in INPUTS])
-    p = d.s.p
+    f = sm.Matrix([sm.Symbol(n, real=True) for n in INPUTS])
+    names = {**p, **{str(s): s for s in x}, **{str(s): s for s in f}}
+    for name, text in EQUATIONS.constants:
+        names[name] = sm.sympify(text, locals=names)
+    for name, text in EQUATIONS.code:
+        names[name] = sm.sympify(text, locals=names)
+    rhs = sm.Matrix([names[f"d_{n}"] for n in STATES])
     hover = {**{s: 0 for s in x}, **{fi: 0 for fi in f}}
-    hover[d.s.f["f_MR3"]] = (p["m_F"] + p["m_MR"]) * p["g"]
+    hover[names["f_MR3"]] = (p["m_F"] + p["m_MR"]) * p["g"]
     A = rhs.jacobian(x).subs(hover).applyfunc(sm.simplify)
     B = rhs.jacobian(f).subs(hover).applyfunc(sm.simplify)
     return A, B, hover, p
@@ -92,10 +95,10 @@ def write(result: dict, json_path: Path | None, mat_path: Path | None) -> None:
 
 
 def _main(argv) -> int:
-    from .cli import UserError, named_numbers
+    from .cli import HelpFormatter, UserError, named_numbers
 
     ap = argparse.ArgumentParser(
-        prog="helifmu-linearize", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        prog="helifmu-linearize", formatter_class=HelpFormatter,
         description="Linearize the Helicopter about hover from its Kane derivation: A (12 x 12), B (12 x 6), "
                     "C (12 x 12, every q and u measured) and D (12 x 6) of x' = A x + B f, y = C x + D f, "
                     "as numbers and as expressions in the parameters (JSON), and as a MATLAB file. "
@@ -110,6 +113,10 @@ def _main(argv) -> int:
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = ap.parse_args(argv)
     params = named_numbers(args.set)
+    for option, path in (("-o", args.output), ("--mat", args.mat)):   # before any work
+        if path is not None and (path.is_dir() or not path.parent.is_dir()):
+            raise UserError(f"{option} {path}: " + (f"a folder; give a file name" if path.is_dir() else
+                                                    f"no folder {path.parent} (create it first)"))
     try:
         result = linearize(**params)
     except ValueError as e:   # a parameter the FMU would refuse, in its words

@@ -63,7 +63,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("-o", "--output", type=Path,
                     help="results file; its suffix chooses the format: .csv (a plain header "
                          "time,Component.variable,...), .mat (MATLAB: time and a struct per component) or "
-                         ".parquet; its folder must exist (or give --mkdir) "
+                         ".parquet; its folder must exist, or give --mkdir "
                          "(default: ./<ssp name>.csv in the current folder)")
     ap.add_argument("--mkdir", action="store_true", help="create the output's folder if it does not exist")
     ap.add_argument("--output-interval", type=float,
