@@ -159,7 +159,7 @@ class ParquetSink(Thinned):
         data = np.column_stack([times, rows])
         self.pending.append(data)
         self.n_pending += len(data)
-        if self.n_pending >= 50000:
+        if self.n_pending >= 8192:   # row groups of a few MB: the memory does not grow
             self._flush()
         self.thin_many(data)
 

@@ -20,6 +20,25 @@ from pathlib import Path
 import numpy as np
 
 SOURCE = Path(__file__).with_name("loop.c")
+SHORTEST = Path(__file__).with_name("shortest.c")   # included by loop.c
+
+
+def ryu_tables() -> str:
+    """The C text of shortest.c's tables: 5^i (i < 326) to its top 125 bits, and 2^(bits of
+    5^i - 1 + 125) / 5^i + 1 (i < 342), each as {low 64 bits, high 64 bits}, exact."""
+    def pair(v):
+        return f"{{{v & (2**64 - 1)}u, {v >> 64}u}}"
+
+    split, inv = [], []
+    for i in range(326):
+        p = 5 ** i
+        shift = p.bit_length() - 125
+        split.append(pair(p >> shift if shift >= 0 else p << -shift))
+    for i in range(342):
+        p = 5 ** i
+        inv.append(pair((1 << (p.bit_length() - 1 + 125)) // p + 1))
+    return ("static const uint64_t RYU_POW5_SPLIT[326][2] = {\n" + ",\n".join(split) + "};\n"
+            "static const uint64_t RYU_POW5_INV_SPLIT[342][2] = {\n" + ",\n".join(inv) + "};\n")
 _lib = None
 _error: str | None = None
 
@@ -43,6 +62,7 @@ _SIGNATURES = {
     "loop_step_time": (c_double, [c_void_p, c_int]),
     "loop_clock": (c_double, []),
     "loop_csv": (c_long, [c_void_p, c_long, c_int, c_char_p, c_long]),
+    "loop_shortest": (c_int, [c_double, c_char_p]),
 }
 
 
@@ -58,15 +78,18 @@ def library():
     from ..fmi.build import FMI_HEADERS
 
     source = SOURCE.read_bytes()
-    tag = hashlib.sha256(source + (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
+    tables = ryu_tables()
+    tag = hashlib.sha256(source + SHORTEST.read_bytes() + tables.encode() + (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
                          (FMI_HEADERS / "fmi3Functions.h").read_bytes()).hexdigest()[:16]
     path = _cache() / f"loop-{tag}.so"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:   # then renamed: no half-written library
             out = Path(tmp) / path.name
+            (Path(tmp) / "ryu_tables.h").write_text(tables)
             subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", "-D_POSIX_C_SOURCE=200809L",
-                            f"-I{FMI_HEADERS}", str(SOURCE), "-o", str(out), "-ldl", "-lm"],
+                            f"-I{FMI_HEADERS}", f"-I{tmp}", f"-I{SOURCE.parent}", str(SOURCE), "-o", str(out),
+                            "-ldl", "-lm"],
                            check=True, capture_output=True)
             os.replace(out, path)
     lib = ctypes.CDLL(str(path))
@@ -211,10 +234,25 @@ class CompiledLoop:
             self.handle = None
 
 
+def shortest(x: float) -> str:
+    """*x* as the C writer of :func:`csv_lines` writes it (the shortest form that reads back as
+    the same double, as ``repr``)."""
+    buf = ctypes.create_string_buffer(32)
+    n = library().loop_shortest(x, buf)
+    return buf.raw[:n].decode()
+
+
+_csv_buffer = None
+
+
 def csv_lines(data: np.ndarray) -> bytes:
-    """The rows of *data* as CSV lines of ``%.17g``, formatted in C."""
+    """The rows of *data* as CSV lines, each value in its shortest form (:func:`shortest`),
+    formatted in C."""
     data = np.ascontiguousarray(data, dtype=float)
     size = data.size * 25 + len(data) + 64
-    buf = ctypes.create_string_buffer(size)
+    global _csv_buffer
+    if _csv_buffer is None or len(_csv_buffer) < size:   # reused: not zeroed again for every block
+        _csv_buffer = ctypes.create_string_buffer(size)
+    buf = _csv_buffer
     n = library().loop_csv(data.ctypes.data_as(c_void_p), data.shape[0], data.shape[1], buf, size)
-    return buf.raw[:n]
+    return ctypes.string_at(buf, n)

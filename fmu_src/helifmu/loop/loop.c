@@ -21,6 +21,7 @@
 
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
+#include "shortest.c"   /* included, not compiled alone: the repr-style formatter */
 
 #define MESSAGE 1024
 
@@ -465,18 +466,21 @@ const char *loop_message(Loop *loop, int i) { return loop->comp[i].message; }
 double loop_step_time(Loop *loop, int i) { return loop->comp[i].step_time; }
 double loop_clock(void) { return now(); }
 
-/* Rows (n x m, row-major) as CSV lines of %.17g (what reads back as the same double) into
-   buf: the length written, or -1 if size is too small (25 bytes a value are enough). */
+/* Rows (n x m, row-major) as CSV lines, each value in the shortest form that reads back as
+   the same double (shortest.c: as Python's repr) into buf: the length written, or -1 if size
+   is too small (25 bytes a value are enough). */
 long loop_csv(const double *rows, long n, int m, char *buf, long size)
 {
     long used = 0;
     for (long i = 0; i < n; i++)
         for (int j = 0; j < m; j++) {
-            int w;
             if (size - used < 32)
                 return -1;
-            w = snprintf(buf + used, (size_t)(size - used), j + 1 < m ? "%.17g," : "%.17g\n", rows[i * m + j]);
-            used += w;
+            used += shortest(rows[i * m + j], buf + used);
+            buf[used++] = j + 1 < m ? ',' : '\n';
         }
     return used;
 }
+
+/* One double as shortest() writes it (for the tests): the length. */
+int loop_shortest(double x, char *out) { return shortest(x, out); }
