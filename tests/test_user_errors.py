@@ -68,9 +68,10 @@ def test_ctrl_c_with_the_python_fmus_is_interrupted_130(built, tmp_path):
     p = subprocess.Popen([LOOP, str(built["HelicopterLoop"]), "--stop-time", "3600", "--no-progress", "--no-plot",
                           "-o", str(tmp_path / "r.csv")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
-    while time.time() < deadline and not ((tmp_path / "r.csv").exists() and (tmp_path / "r.csv").stat().st_size):
+    while time.time() < deadline and not ((tmp_path / "r.csv").exists() and
+                                          (tmp_path / "r.csv").stat().st_size > 200000):   # rows, not the header
         time.sleep(0.1)
-    time.sleep(1.0)   # well inside the steps of the Python FMUs
+    time.sleep(0.5)   # well inside the steps of the Python FMUs
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (out, err)
