@@ -2,7 +2,9 @@
 a 0.01 s communication step) as a real-time factor: the Python, the native FMI 2.0 and the
 native FMI 3.0 loops through the project's master (its inner loop in C, and on fmpy), and
 the native loops in ecospy's ``ecos simulate`` (C++, no Python). The results are kept in
-memory (writing every output at every step as CSV adds about 45 ms).
+memory; then the native loop again writing every output at every step to a file, CSV
+(shortest round-trip text, in C), Parquet and .mat, everything from opening the file to
+closing it counted (goal: at least 3000x real time in CSV and Parquet).
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
@@ -20,6 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
 from helifmu.master import ORDERINGS, Master  # noqa: E402
+from helifmu.sinks import CsvSink, MatSink, ParquetSink  # noqa: E402
 
 
 def ecos_wall(ssp: Path, repeat: int) -> float | None:
@@ -76,7 +79,22 @@ def main(argv=None) -> int:
         if wall:
             print(f"| {kind} | ecos simulate, jacobi | {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs "
                   f"| {60.0 / wall:.0f}x |")
+    factors = {}
+    if native.exists():   # every output at every step into a file
+        with tempfile.TemporaryDirectory() as tmp:
+            for label, sink in (("CSV", CsvSink), ("Parquet", ParquetSink), (".mat", MatSink)):
+                master = Master(native)
+                master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))   # warm (imports)
+                wall = statistics.median(master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))
+                                         .wall_time for _ in range(args.repeat))
+                factors[label] = 60.0 / wall
+                print(f"| native C99, every output at every step to {label} | helifmu-loop, compiled, gauss-seidel "
+                      f"| {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
     print("\ngoals: at least 100x real time; the native loop, compiled, at least 3000x (20 ms)")
+    if factors:
+        met = all(factors[k] >= 3000 for k in ("CSV", "Parquet"))
+        print(f"goal: every output at every step in CSV and Parquet at least 3000x real time: "
+              f"{'met' if met else 'NOT met'} (CSV {factors['CSV']:.0f}x, Parquet {factors['Parquet']:.0f}x)")
     return 0
 
 

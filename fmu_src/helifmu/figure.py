@@ -19,7 +19,7 @@ def plot(result, path: Path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .metrics import step_metrics, table
+    from .metrics import step_metrics
 
     t, v = result.time, result.values
     if "Helicopter.q1" not in v or "Controller.f_MR3" not in v:
@@ -36,11 +36,18 @@ def plot(result, path: Path, title: str = "") -> Path:
         if ref(f"{n}_ref") is not None:
             ax.plot(t, ref(f"{n}_ref"), "--", label=f"{n}_ref")
         ax.set_ylabel(f"{n} [m]")
-    for ax, n in zip(axes[1], ("q4", "q5", "q6")):
+    for ax, n in zip(axes[1], ("q4", "q5")):
         ax.plot(t, deg(v[f"Helicopter.{n}"]), label=n)
-        if n == "q6" and ref("q6_ref") is not None:
-            ax.plot(t, deg(ref("q6_ref")), "--", label="q6_ref")
         ax.set_ylabel(f"{n} [deg]")
+    ax = axes[1][2]   # the yaw and its reference wrapped the same way, into (-180, 180] deg
+    if ref("q6_ref") is not None:   # the reference wrapped, the yaw the short way round from it
+        r = (ref("q6_ref") + np.pi) % (2 * np.pi) - np.pi
+        ax.plot(*_wrapped_deg(t, r + (v["Helicopter.q6"] - r + np.pi) % (2 * np.pi) - np.pi, wrap=False), label="q6")
+        ax.plot(*_wrapped_deg(t, r), "--", label="q6_ref")
+        ax.set_ylabel("q6 [deg] (q6_ref in ±180, q6 nearest it)")
+    else:
+        ax.plot(*_wrapped_deg(t, v["Helicopter.q6"]), label="q6")
+        ax.set_ylabel("q6 [deg], wrapped to ±180")
     ax = axes[2][0]
     if ref("q1_ref") is not None:
         for n in ("q1", "q2", "q3"):
@@ -55,9 +62,12 @@ def plot(result, path: Path, title: str = "") -> Path:
     ax.axhspan(-1, 1, color="C2", alpha=0.1, label="±1 deg")
     ax.set_ylabel("yaw error [deg]")
     ax = axes[2][2]
-    ax.plot(t, deg(np.arccos(np.clip(np.cos(v["Helicopter.q4"]) * np.cos(v["Helicopter.q5"]), -1, 1))), label="tilt")
+    tilt = deg(np.arccos(np.clip(np.cos(v["Helicopter.q4"]) * np.cos(v["Helicopter.q5"]), -1, 1)))
+    ax.plot(t, tilt, label="tilt")
     if "Controller.tilt_max" in p:
-        ax.axhline(deg(p["Controller.tilt_max"]), color="C3", ls=":", label="tilt_max")
+        top = deg(p["Controller.tilt_max"])
+        ax.axhline(top, color="C3", ls=":", lw=1.5, label=f"tilt_max = {top:.1f} deg")
+        ax.set_ylim(0, 1.15 * max(top, float(np.max(tilt)) if len(tilt) else top))   # the limit inside the panel
     ax.set_ylabel("tilt of f3 from n3 [deg]")
     ax = axes[3][0]
     for n in ("u1", "u2", "u3"):
@@ -72,10 +82,7 @@ def plot(result, path: Path, title: str = "") -> Path:
     ax = axes[3][2]
     ax.axis("off")
     steps = result.steps if result.steps is not None else step_metrics(t, v)
-    numbers = table(steps).splitlines()
-    text = "\n".join(line.replace("|", " ").replace("---:", "").strip() for line in numbers if "---" not in line)
-    ax.text(0.0, 1.0, "steps (settling: 2 cm, 1 deg)\n" + text, va="top", family="monospace", fontsize=7,
-            transform=ax.transAxes)
+    _step_table(ax, steps)
     limits = {"f_MR3": [p.get("Controller.f_MR3_max"), 0.0]}
     ax = axes[4][0]
     ax.plot(t, v["Controller.f_MR3"], color="C2", label="f_MR3")
@@ -108,6 +115,43 @@ def plot(result, path: Path, title: str = "") -> Path:
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return Path(path)
+
+
+def _wrapped_deg(t, x, wrap=True):
+    """``(t, degrees in [-180, 180))`` with a gap (NaN) where the angle wraps, so that no
+    vertical line joins +180 to -180 (*wrap* False: x as it is, the gaps only)."""
+    w = np.degrees((np.asarray(x, float) + np.pi) % (2 * np.pi) - np.pi if wrap else np.asarray(x, float))
+    jumps = np.flatnonzero(np.abs(np.diff(w)) > 180) + 1
+    if not len(jumps):
+        return t, w
+    return np.insert(np.asarray(t, float), jumps, np.nan), np.insert(w, jumps, np.nan)
+
+
+def _step_table(ax, steps):
+    """The step metrics as a table (columns aligned, readable size)."""
+    import math
+
+    ax.set_title("reference steps (settling: within 2 cm, 1 deg)", fontsize=9)
+    if not steps:
+        ax.text(0.5, 0.5, "no reference steps", ha="center", va="center", transform=ax.transAxes)
+        return
+    rows = []
+    for m in steps:
+        deg = m["unit"] == "rad"
+        k = math.degrees(1) if deg else 1.0
+        rows.append([f"{m['time']:g} s", m["state"], f"{m['from'] * k:.4g} → {m['to'] * k:.4g} {'deg' if deg else 'm'}",
+                     f"{m['rise']:.2f} s" if m["rise"] is not None else "-",
+                     f"{m['settling']:.2f} s" if m["settling"] is not None else "not settled",
+                     f"{m['overshoot'] * (k if deg else 100.0):.2f} {'deg' if deg else 'cm'}"])
+    tab = ax.table(cellText=rows[:16], colLabels=["t", "state", "step", "rise", "settling", "overshoot"],
+                   colWidths=[0.09, 0.1, 0.33, 0.13, 0.17, 0.18], loc="upper center", cellLoc="right",
+                   colLoc="right")
+    tab.auto_set_font_size(False)
+    tab.set_fontsize(8)
+    tab.scale(1.0, 1.25)
+    if len(rows) > 16:
+        ax.text(0.5, 0.0, f"... and {len(rows) - 16} more (see the .steps.json)", ha="center", fontsize=8,
+                transform=ax.transAxes)
 
 
 def _plot_outputs(result, path: Path, title: str) -> Path:
