@@ -83,14 +83,15 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
 
 
 def _main(argv) -> int:
-    from ..cli import UserError
+    from ..cli import HelpFormatter, UserError
 
     parser = argparse.ArgumentParser(
-        prog="build_fmu.py", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        prog="build_fmu.py", formatter_class=HelpFormatter,
         description="Build the project's FMUs into a folder: each model as an FMI 2.0 Python FMU "
                     "(OUT/<model>.fmu) and, where it has one, its native C twin as FMI 2.0 (OUT/native/<model>.fmu) "
                     "and FMI 3.0 (OUT/fmi3/<model>.fmu); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
-                    "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp).")
+                    "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp); and the "
+                    "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop.")
     parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")
@@ -116,6 +117,8 @@ def _main(argv) -> int:
         raise UserError(str(e)) from None
     for fmu in built:
         print(f"built {fmu}")
+    for sub in ("", "native", "fmi3"):   # where the README's commands write their results
+        (Path(args.out) / "results" / sub).mkdir(parents=True, exist_ok=True)
     return 0
 
 
