@@ -62,7 +62,8 @@ class Result:
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
     parameters: dict | None = None   # every component's parameters after initialization
     engine: str = "fmpy"   # which engine ran it (Master's engine)
-    steps: list | None = None   # the step metrics, from every step (helifmu.stepstream)
+    steps: list | None = None   # the step metrics from every step (streamed; None when time and values
+    #                             hold every step: helifmu.metrics.step_metrics of them)
     n_steps: int = 0   # the communication steps done
 
     def __getitem__(self, name):

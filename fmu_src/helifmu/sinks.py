@@ -141,7 +141,7 @@ class MatSink(Thinned):
 
 class ParquetSink(Thinned):
     """A Parquet file (pyarrow): a column ``time`` and one per output ``Component.variable``,
-    float64, written a row group per block as the run goes."""
+    float64, written a row group per 8192 rows as the run goes (snappy)."""
 
     def __init__(self, path):
         self.path = Path(path)
@@ -152,7 +152,10 @@ class ParquetSink(Thinned):
 
         self.thin_open(names, n_rows)
         self.schema = pa.schema([(n, pa.float64()) for n in ["time", *names]])
-        self.writer = pq.ParquetWriter(str(self.path), self.schema, compression="snappy")
+        # no dictionary encoding nor statistics: simulated doubles hardly repeat, and they cost
+        # two thirds of the writing time
+        self.writer = pq.ParquetWriter(str(self.path), self.schema, compression="snappy", use_dictionary=False,
+                                       write_statistics=False)
         self.pending, self.n_pending = [], 0
 
     def write_many(self, times, rows):
@@ -205,7 +208,9 @@ class Recorder:
 
     def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1):
         self.sink, self.names, self.n_steps, self.start, self.h, self.every = sink, names, n_steps, start, h, every
-        self.stream = StepStream(names)
+        # kept whole in memory, every step: the metrics can come from the rows (step_metrics) when
+        # asked for, and the run does not pay for them; otherwise they are streamed
+        self.stream = StepStream(names) if not (isinstance(sink, MemorySink) and every == 1) else StepStream([])
         self.buffer: list = []
         self.k0 = 0
         self.done = 0   # steps recorded
@@ -252,7 +257,10 @@ class Recorder:
             self.steps(self.k0, rows)
 
     def close(self):
-        """``(time, values)`` of the sink, and the step metrics of every step."""
+        """``(time, values)`` of the sink, and the step metrics of every step (None for a run
+        kept whole in memory: :func:`helifmu.metrics.step_metrics` of its rows gives them)."""
         self.flush()
         time, values = self.sink.close()
+        if isinstance(self.sink, MemorySink) and self.every == 1:
+            return time, values, None
         return time, values, (self.stream.metrics() if self.stream else [])
