@@ -100,6 +100,11 @@ def _client(workers: int | None, scheduler: str | None):
         except OSError as e:
             raise UserError(f"--scheduler {scheduler}: cannot connect ({e})") from None
     n = workers or os.cpu_count() or 1
+    import warnings
+
+    # the scheduler's HTTP routes (health, metrics: no dashboard here) take another port when
+    # 8787 is busy, say with another campaign: not the user's concern, not four lines of stderr
+    warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster
