@@ -97,7 +97,7 @@ def test_pitch_singularity_discards_the_step(instance):
     heli = instance().init(q5=1.5, u5=1.0, omega_MR=0.0)
     steps = 0
     with pytest.raises(FMICallException) as e:
-        for steps in range(1, 100):
+        for steps in range(1, 100):  # noqa: B007 (read after the loop)
             heli.step(0.01)
     assert _status(e) == DISCARD
     assert steps == 8  # pi/2 - 1.5 = 0.0708 rad: reached during the 8th step

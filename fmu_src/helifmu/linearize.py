@@ -115,7 +115,7 @@ def _main(argv) -> int:
     params = named_numbers(args.set)
     for option, path in (("-o", args.output), ("--mat", args.mat)):   # before any work
         if path is not None and (path.is_dir() or not path.parent.is_dir()):
-            raise UserError(f"{option} {path}: " + (f"a folder; give a file name" if path.is_dir() else
+            raise UserError(f"{option} {path}: " + ("a folder; give a file name" if path.is_dir() else
                                                     f"no folder {path.parent} (create it first)"))
     try:
         result = linearize(**params)

@@ -38,7 +38,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 from .cli import UserError
 from .figure import plot
-from .sinks import PLOT_POINTS, SINKS, CsvSink, MatSink, MemorySink, ParquetSink, Recorder, sink_for
+from .sinks import PLOT_POINTS, SINKS, CsvSink, MatSink, MemorySink, ParquetSink, Recorder
 from .ssp import System, read_ssp
 
 __all__ = ["Master", "Result", "plot", "loop_of", "PLOT_POINTS", "SINKS", "CsvSink", "MatSink", "MemorySink",

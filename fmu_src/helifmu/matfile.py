@@ -64,5 +64,5 @@ def write_columns(path: Path, names, n_rows: int, column, n_cols: int | None = N
                     _element(MI_INT8, b"".join(v.encode().ljust(length, b"\0") for v, _ in fields)))
             size = len(head) + sum(8 + _double_size("", n_rows) for _ in fields)
             f.write(struct.pack("<II", MI_MATRIX, size) + head)
-            for var, j in fields:
+            for _, j in fields:
                 double("", j)
