@@ -14,7 +14,8 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackFreeMemoryT
                        fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE)
 from fmpy import calloc, free
 
-from helifmu.fmi.build import FMI_HEADERS, build_all
+from helifmu.fmi.build import build_all
+from helifmu.paths import FMI_HEADERS
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import REPO
 from helifmu import loop
-from helifmu.cli import UserError
+from helifmu.errors import UserError
 from helifmu.master import Master
 
 pytestmark = pytest.mark.skipif(not loop.available(), reason="the C loop cannot be built here")

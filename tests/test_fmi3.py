@@ -15,7 +15,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 
 from conftest import REPO
-from helifmu.fmi.build import FMI_HEADERS
+from helifmu.paths import FMI_HEADERS
 from helifmu.fmi.catalog import every_fmu, fmu_key
 from helifmu.master import Master
 from reference import REFERENCE_INPUTS, REFERENCE_START

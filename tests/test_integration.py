@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from helifmu.fmi.build import FMI_HEADERS
+from helifmu.paths import FMI_HEADERS
 
 
 FMPY = [str(Path(sys.executable).with_name("fmpy"))]  # the console script, as from the shell

@@ -16,7 +16,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 from conftest import REPO
-from helifmu.fmi.build import FMI_HEADERS
+from helifmu.paths import FMI_HEADERS
 from helifmu.fmi.catalog import MODELS, fmu_key
 from helifmu.runtime.build import PLATFORMS
 

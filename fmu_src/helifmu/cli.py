@@ -1,6 +1,6 @@
 """What the command-line tools share: a user's mistake is one line and exit status 2.
 
-:class:`UserError` is a mistake of the user's (a bad option, an unknown variable, a value an
+:class:`helifmu.errors.UserError` is a mistake of the user's (a bad option, an unknown variable, a value an
 FMU refuses, a bad file): :func:`run` prints ``prog: message`` on stderr and returns 2;
 with ``--debug`` among the arguments the traceback is shown instead.
 """
@@ -12,9 +12,7 @@ import sys
 import threading
 from contextlib import contextmanager
 
-
-class UserError(ValueError):
-    """A mistake of the user's; the message names the thing and the rule."""
+from .errors import UserError
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import HelpFormatter, UserError
+from .cli import HelpFormatter
+from .errors import UserError
 
 #: Two times are the same if they differ by at most this, relative (at least 1 s).
 SAME_TIME = 1e-9

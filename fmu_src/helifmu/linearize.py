@@ -95,7 +95,8 @@ def write(result: dict, json_path: Path | None, mat_path: Path | None) -> None:
 
 
 def _main(argv) -> int:
-    from .cli import HelpFormatter, UserError, named_numbers
+    from .cli import HelpFormatter, named_numbers
+    from .errors import UserError
 
     ap = argparse.ArgumentParser(
         prog="helifmu-linearize", formatter_class=HelpFormatter,

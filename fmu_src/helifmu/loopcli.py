@@ -12,7 +12,8 @@ import math
 import sys
 from pathlib import Path
 
-from .cli import HelpFormatter, UserError, deferred_interrupt, named_numbers
+from .cli import HelpFormatter, deferred_interrupt, named_numbers
+from .errors import UserError
 from .master import ENGINES, ORDERINGS, REPO_MODELS, Master, plot
 from .sinks import SINKS, sink_for
 

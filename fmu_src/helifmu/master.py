@@ -36,7 +36,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error, fmi2Warning)
 
-from .cli import UserError
+from .errors import UserError
 from .figure import plot
 from .sinks import PLOT_POINTS, SINKS, CsvSink, MatSink, MemorySink, ParquetSink, Recorder
 from .ssp import System, read_ssp

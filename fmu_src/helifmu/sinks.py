@@ -62,7 +62,7 @@ class Thinned:
 
 
 def _parent_exists(path: Path):
-    from .cli import UserError
+    from .errors import UserError
 
     if not path.parent.is_dir():
         raise UserError(f"--output {path}: no folder {path.parent} (create it first)")
@@ -187,7 +187,7 @@ SINKS = {".csv": CsvSink, ".mat": MatSink, ".parquet": ParquetSink}
 
 def sink_for(path: Path):
     """The file sink of *path* by its suffix; its folder must exist (no folder is made)."""
-    from .cli import UserError
+    from .errors import UserError
 
     path = Path(path)
     if path.suffix.lower() not in SINKS:

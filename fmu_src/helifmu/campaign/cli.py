@@ -22,7 +22,8 @@ import time as _time
 import zipfile
 from pathlib import Path
 
-from ..cli import HelpFormatter, UserError
+from ..cli import HelpFormatter
+from ..errors import UserError
 from .results import Journal, figure, summary
 from .spec import Spec, read_spec
 

@@ -21,7 +21,7 @@ import pyarrow as pa
 import pyarrow.csv as pcsv
 import pyarrow.parquet as pq
 
-from ..cli import UserError
+from ..errors import UserError
 
 SUFFIXES = (".parquet", ".csv")
 TEXT = ("status", "message", "reference")

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import UserError
+from ..errors import UserError
 
 KEYS = {"ssp", "stop_time", "step_size", "ordering", "samples", "seed", "references", "parameter_set", "timeout",
         "tolerance", "vary"}

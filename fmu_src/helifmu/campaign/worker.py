@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import UserError
+from ..errors import UserError
 from ..master import Master, _Component, loop_of, read_table
 from ..metrics import LIMITS, TRACKED, run_metrics
 

@@ -13,12 +13,11 @@ import argparse
 import tempfile
 from pathlib import Path
 
-import fmpy
 
 from .catalog import DEFAULT_DATA, MODELS, REPO, fmu_path
 
 #: The FMI 2.0 and 3.0 headers the runtime is compiled with (those fmpy ships).
-FMI_HEADERS = Path(fmpy.__file__).parent / "c-code"
+from ..paths import FMI_HEADERS
 DEFAULT_OUT = REPO / "models"
 
 
@@ -87,7 +86,8 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
 
 
 def _main(argv) -> int:
-    from ..cli import HelpFormatter, UserError
+    from ..cli import HelpFormatter
+    from ..errors import UserError
 
     parser = argparse.ArgumentParser(
         prog="build_fmu.py", formatter_class=HelpFormatter,
