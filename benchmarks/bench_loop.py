@@ -21,8 +21,8 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
-from helifmu.master import ORDERINGS, Master  # noqa: E402
-from helifmu.sinks import CsvSink, MatSink, ParquetSink  # noqa: E402
+from helifmu.cosim.master import ORDERINGS, Master  # noqa: E402
+from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink  # noqa: E402
 
 
 def ecos_wall(ssp: Path, repeat: int) -> float | None:

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def peak_mib(ssp: Path, stop: float, out: Path, figure: bool = False) -> tuple[float, float, int]:
     """Peak RSS (MiB) of one helifmu-loop run in a new process, its wall time, the file size."""
-    code = ("import resource, sys; from helifmu.master import main; rc = main(sys.argv[1:]); "
+    code = ("import resource, sys; from helifmu.cosim.master import main; rc = main(sys.argv[1:]); "
             "print('maxrss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", code, str(ssp), "--stop-time", str(stop), "--no-progress",

@@ -20,7 +20,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "fmu_src"))
 from helifmu import equations  # noqa: E402
-from helifmu.master import Master  # noqa: E402
+from helifmu.cosim.master import Master  # noqa: E402
 
 PAPER_A = {"cpu": (1.58, 2.35), "size": ("16 kB", "24 kB"), "tet": (2.24e-4, 4.85e-4)}
 PAPER_B = [3.3398e-4, 3.3527e-4, 4.2196e-5, 3.9635e-5, 4.0048e-5, 2.4435e-6]

@@ -20,8 +20,8 @@ from conftest import REPO
 from helifmu.campaign.cli import main, run_campaign
 from helifmu.campaign.results import read_rows
 from helifmu.campaign.spec import read_spec
-from helifmu.master import Master
-from helifmu.metrics import run_metrics
+from helifmu.cosim.master import Master
+from helifmu.report.metrics import run_metrics
 
 BIN = Path(sys.executable).parent
 

@@ -73,8 +73,8 @@ def test_the_columns_beyond_the_tolerance_are_named(tmp_path):
 
 
 def test_mat_and_parquet_results(built, tmp_path):
-    from helifmu.master import Master
-    from helifmu.sinks import CsvSink, MatSink, ParquetSink
+    from helifmu.cosim.master import Master
+    from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink
 
     ssp = built["native/HelicopterLoop"]
     for sink in (CsvSink(tmp_path / "r.csv"), MatSink(tmp_path / "r.mat"), ParquetSink(tmp_path / "r.parquet")):

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import REPO
-from helifmu import loop
+from helifmu.cosim import compiled as loop
 from helifmu.errors import UserError
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 
 pytestmark = pytest.mark.skipif(not loop.available(), reason="the C loop cannot be built here")
 

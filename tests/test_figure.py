@@ -11,8 +11,8 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from helifmu.figure import plot  # noqa: E402
-from helifmu.master import Result  # noqa: E402
+from helifmu.report.figure import plot  # noqa: E402
+from helifmu.cosim.master import Result  # noqa: E402
 
 NAMES = [*(f"Helicopter.{n}" for n in ("q1", "q2", "q3", "q4", "q5", "q6", "u1", "u2", "u3", "u4", "u5", "u6")),
          *(f"References.{n}_ref" for n in ("q1", "q2", "q3", "q6")),

@@ -17,7 +17,7 @@ from fmpy.fmi3 import FMU3Slave
 from conftest import REPO
 from helifmu.paths import FMI_HEADERS
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 from reference import REFERENCE_INPUTS, REFERENCE_START
 
 FMI3 = [m.name for m, _ in every_fmu(3)]

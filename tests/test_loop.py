@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 from helifmu.variables import CONTROLLER
 
 STEPS = (5.0, 15.0, 25.0, 35.0, 45.0)          # the step times of models/references.csv

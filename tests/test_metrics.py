@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helifmu.metrics import step_metrics, table
+from helifmu.report.metrics import step_metrics, table
 
 H = 0.001
 

@@ -171,7 +171,7 @@ def test_the_model_exchange_helicopter_flies_the_closed_loop(built):
     """The native loop with the Helicopter driven through Model Exchange (CVode over each
     communication step, the project's master): the default scenario tracked as the
     Co-Simulation loop tracks it (before each step within 2 cm), the two within 1 mm."""
-    from helifmu.master import Master
+    from helifmu.cosim.master import Master
     from test_loop import _errors_before_steps
 
     ssp = built["native/HelicopterLoop"]

@@ -185,7 +185,7 @@ def native_plant_loop(built, tmp_path_factory):
 
 
 def test_native_and_Python_agree_over_the_60_s_closed_loop(native_plant_loop, built):
-    from helifmu.master import Master
+    from helifmu.cosim.master import Master
 
     a = Master(built["HelicopterLoop"]).run()
     b = Master(native_plant_loop).run()
@@ -197,7 +197,7 @@ def test_native_and_Python_agree_over_the_60_s_closed_loop(native_plant_loop, bu
 def test_the_all_native_loop_agrees_with_the_Python_loop_over_60_s(built):
     """Native Helicopter, Controller and References against the Python ones: the same
     equations and the same control law, traced into the same operations."""
-    from helifmu.master import Master
+    from helifmu.cosim.master import Master
 
     a = Master(built["HelicopterLoop"]).run()
     b = Master(built["native/HelicopterLoop"]).run()
@@ -211,7 +211,7 @@ def test_native_fmu_in_ecospy(native_plant_loop):
     """A master not built on fmpy (libecos, C++) runs the native FMU; it matches the
     project's master in Jacobi ordering to round-off."""
     from ecospy.EcosSimulation import EcosSimulation
-    from helifmu.master import Master
+    from helifmu.cosim.master import Master
 
     sim = EcosSimulation(step_size=0.01, ssp_path=str(native_plant_loop))
     sim.init()
@@ -251,7 +251,7 @@ def test_all_native_loop_in_the_ecos_program_without_python(built, tmp_path):
     Python and no preload flies the whole scenario, as the project's master does in ecos'
     ordering (Jacobi, outputs exchanged after initialization)."""
     import ecospy
-    from helifmu.master import Master
+    from helifmu.cosim.master import Master
 
     ecos = tmp_path / "ecos"
     shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helifmu import sinks
-from helifmu.master import Master
-from helifmu.metrics import step_metrics
-from helifmu.sinks import CsvSink, MatSink, ParquetSink
-from helifmu.stepstream import StepStream
+from helifmu.cosim import sinks
+from helifmu.cosim.master import Master
+from helifmu.report.metrics import step_metrics
+from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink
+from helifmu.cosim.stepstream import StepStream
 
 LOOP = str(Path(sys.executable).parent / "helifmu-loop")
 

@@ -11,7 +11,7 @@ import struct
 import numpy as np
 import pytest
 
-from helifmu import loop
+from helifmu.cosim import compiled as loop
 
 pytestmark = pytest.mark.skipif(not loop.available(), reason="the compiled loop cannot be built here")
 

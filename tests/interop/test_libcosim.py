@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from helifmu.fmi.build import build_loop_ssp
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 
 from .tools import BARE_ENV, STATES
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from helifmu.fmi.build import build_loop_ssp
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 
 from .tools import STATES, read_csv, run_tool
 

@@ -14,7 +14,7 @@ import pytest
 from lxml import etree
 
 from helifmu.fmi.build import build_loop_ssp
-from helifmu.master import Master
+from helifmu.cosim.master import Master
 
 from .tools import STATES
 

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..master import Master, _Component, loop_of, read_table
-from ..metrics import LIMITS, TRACKED, run_metrics
+from ..cosim.master import Master, _Component, loop_of, read_table
+from ..report.metrics import LIMITS, TRACKED, run_metrics
 
 #: What a run records for its metrics and the envelope.
 RECORDED = (*(f"Helicopter.{s}" for s in ("q1", "q2", "q3", "q4", "q5", "q6")),
@@ -97,7 +97,7 @@ class Session:
         n_steps = int(round((s["stop_time"] - start) / h))
         if self.loop is None:   # through fmpy: the master as it is
             return self._run_fmpy(values, reference, start, h, n_steps)
-        from ..loop import LoopError
+        from ..cosim.compiled import LoopError
 
         loop = self.loop
         if self.tables:

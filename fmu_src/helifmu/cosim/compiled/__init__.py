@@ -75,7 +75,7 @@ def library():
     global _lib, _error
     if _lib is not None:
         return _lib
-    from ..paths import FMI_HEADERS
+    from ...paths import FMI_HEADERS
 
     source = SOURCE.read_bytes()
     tables = ryu_tables()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import check_interrupt, interrupted
+from ..cli import check_interrupt, interrupted
 from .stepstream import StepStream
 
 #: The most rows a file sink keeps in memory for the figure.
@@ -62,7 +62,7 @@ class Thinned:
 
 
 def _parent_exists(path: Path):
-    from .errors import UserError
+    from ..errors import UserError
 
     if not path.parent.is_dir():
         raise UserError(f"--output {path}: no folder {path.parent} (create it first)")
@@ -82,7 +82,7 @@ class CsvSink(Thinned):
         self.f.write((",".join(["time", *names]) + "\n").encode())
 
     def write_many(self, times, rows):
-        from . import loop
+        from . import compiled as loop
 
         data = np.column_stack([times, rows])
         if loop.available():
@@ -187,7 +187,7 @@ SINKS = {".csv": CsvSink, ".mat": MatSink, ".parquet": ParquetSink}
 
 def sink_for(path: Path):
     """The file sink of *path* by its suffix; its folder must exist (no folder is made)."""
-    from .errors import UserError
+    from ..errors import UserError
 
     path = Path(path)
     if path.suffix.lower() not in SINKS:

@@ -12,9 +12,10 @@ import math
 import sys
 from pathlib import Path
 
-from .cli import HelpFormatter, deferred_interrupt, named_numbers
-from .errors import UserError
-from .master import ENGINES, ORDERINGS, REPO_MODELS, Master, plot
+from ..cli import HelpFormatter, deferred_interrupt, named_numbers
+from ..errors import UserError
+from ..report.figure import plot
+from .master import ENGINES, ORDERINGS, REPO_MODELS, Master
 from .sinks import SINKS, sink_for
 
 #: The largest step, times the attitude loop's natural frequency sqrt(Kp_att), that the
@@ -95,7 +96,7 @@ def design_warning(h: float, parameters: dict) -> str | None:
 
 
 def run_loop(argv) -> int:
-    from .metrics import table
+    from ..report.metrics import table
 
     args = parser().parse_args(argv)
     values = named_numbers(args.set)

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .metrics import TRACKED
+from ..report.metrics import TRACKED
 
 TURNS = 4   # the yaw's equivalents kept either side of where a window starts
 

@@ -36,10 +36,10 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Discard, fmi2Error, fmi2Warning)
 
-from .errors import UserError
-from .figure import plot
+from ..errors import UserError
+from ..report.figure import plot
 from .sinks import PLOT_POINTS, SINKS, CsvSink, MatSink, MemorySink, ParquetSink, Recorder
-from .ssp import System, read_ssp
+from ..ssp import System, read_ssp
 
 __all__ = ["Master", "Result", "plot", "loop_of", "PLOT_POINTS", "SINKS", "CsvSink", "MatSink", "MemorySink",
            "ParquetSink", "read_table"]
@@ -47,7 +47,7 @@ __all__ = ["Master", "Result", "plot", "loop_of", "PLOT_POINTS", "SINKS", "CsvSi
 ORDERINGS = ("gauss-seidel", "jacobi")
 ENGINES = ("auto", "compiled", "fmpy")
 #: Where build_fmu.py writes the SSPs by default.
-REPO_MODELS = Path(__file__).resolve().parents[2] / "models"
+REPO_MODELS = Path(__file__).resolve().parents[3] / "models"
 
 
 @dataclass
@@ -193,7 +193,7 @@ class _TableSlave:
 def read_table(path: Path, md) -> tuple[np.ndarray, np.ndarray]:
     """The rows of a references CSV (helifmu.fmi.hooks.read_references: its rules and
     messages) as ``(times, rows by the value references of md's outputs)``."""
-    from .fmi.hooks import read_references
+    from ..fmi.hooks import read_references
 
     try:
         times, rows = read_references(path)
@@ -447,7 +447,7 @@ class Master:
 
     def engine_for(self, comps, real_time: bool = False) -> str:
         """The engine a run of *comps* takes (see the class's *engine*)."""
-        from . import loop
+        from . import compiled as loop
 
         why = "Model Exchange" if self.model_exchange else "real-time pacing" if real_time else None
         if self.engine == "fmpy" or (self.engine == "auto" and (why or not loop.available())):
@@ -493,7 +493,7 @@ class Master:
 
     def _simulate_compiled(self, comps, start, h, n_steps, progress, sink, every):
         """:meth:`_simulate` with the inner loop in C: the same calls in the same order."""
-        from .loop import LoopError
+        from .compiled import LoopError
 
         t_wall = _time.perf_counter()
         self._wire(comps)
@@ -645,7 +645,7 @@ def loop_of(comps, record=None):
     """A :class:`helifmu.loop.CompiledLoop` of *comps* (wired by :meth:`Master._wire`):
     every output read after each step, those named in *record* (``Component.variable``,
     default: all) recorded."""
-    from .loop import CompiledLoop
+    from .compiled import CompiledLoop
 
     offsets = np.cumsum([0] + [len(c.output_vrs) for c in comps])
     names = [f"{c.name}.{o}" for c in comps for o in c.outputs]
@@ -736,8 +736,8 @@ class _Progress:
 
 def main(argv=None) -> int:
     """``helifmu-loop`` (:mod:`helifmu.loopcli`)."""
-    from .cli import run
-    from .loopcli import run_loop
+    from ..cli import run
+    from .cli import run_loop
     return run("helifmu-loop", run_loop, argv)
 
 
