@@ -19,10 +19,10 @@ import shutil
 import sys
 import tempfile
 import time as _time
-import zipfile
 from pathlib import Path
 
 from ..cli import HelpFormatter
+from ..cosim.progress import RunsProgress
 from ..errors import UserError
 from .results import Journal, figure, summary
 from .spec import Spec, read_spec
@@ -31,33 +31,30 @@ from .spec import Spec, read_spec
 def check(spec: Spec) -> dict:
     """The spec against its SSP (parameter set, variables that exist and can be set,
     references files); the settings that the workers get."""
-    from ..fmi.hooks import read_references
-    from ..cosim.master import Master, _Component, whole_steps
+    from ..cosim.master import Master, whole_steps
 
     master = Master(spec.ssp, spec.step_size, spec.ordering, spec.parameter_set, tolerance=spec.tolerance)
-    if not spec.stop_time > master.system.start_time:
+    system = master.system
+    if not spec.stop_time > system.start_time:
         raise UserError(f"stop_time = {spec.stop_time!r}: must be after the system's start time "
-                        f"{master.system.start_time!r}")
-    whole_steps(master.system.start_time, spec.stop_time, spec.step_size)
+                        f"{system.start_time!r}")
+    whole_steps(system.start_time, spec.stop_time, spec.step_size)
+    texts = []
     with tempfile.TemporaryDirectory(prefix="helifmu_campaign_check_") as tmp:
-        with zipfile.ZipFile(spec.ssp) as z:
-            z.extractall(Path(tmp) / "ssp")
-        comps = [_Component(n, Path(tmp) / "ssp" / src, Path(tmp) / "fmus") for n, src in master.system.components.items()]
-        master.parameters = {v.name: v.args[0] for v in spec.vary}
+        system.open(Path(tmp))
         try:
-            master.parameter_calls(comps)
+            system.parameter_calls({v.name: v.args[0] for v in spec.vary})
         except UserError as e:
             raise UserError(f"vary.{e}") from None
-        if spec.references and not any(c.name == "References" for c in comps):
+        if spec.references and system.index("References") is None:
             raise UserError("references: the system has no component References to play them")
-    texts = []
-    for path in spec.references:
-        try:
-            read_references(path)
-        except ValueError as e:
-            raise UserError(f"references: {e}") from None
-        texts.append((str(path), path.read_text()))
-    return {"start_time": master.system.start_time, "step_size": spec.step_size, "ordering": spec.ordering,
+        for path in spec.references:
+            try:
+                system.read_table(path)
+            except UserError as e:
+                raise UserError(f"references: {e}") from None
+            texts.append((str(path), path.read_text()))
+    return {"start_time": system.start_time, "step_size": spec.step_size, "ordering": spec.ordering,
             "parameter_set": spec.parameter_set,
             "tolerance": spec.tolerance, "stop_time": spec.stop_time, "timeout": spec.timeout, "references": texts}
 
@@ -70,26 +67,6 @@ def chunks(runs: list, n_workers: int, per_run_s: float) -> list[list]:
     for run in runs:
         by_ref.setdefault(run[1], []).append(run)
     return [group[i:i + size] for group in by_ref.values() for i in range(0, len(group), size)]
-
-
-class _Progress:
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled, self.done, self.t0 = total, enabled, 0, _time.perf_counter()
-
-    def update(self, n: int):
-        self.done += n
-        if not self.enabled:
-            return
-        elapsed = _time.perf_counter() - self.t0
-        rate = self.done / max(elapsed, 1e-9)
-        left = (self.total - self.done) / rate if rate > 0 else float("inf")
-        sys.stderr.write(f"\rcampaign: {self.done}/{self.total} runs ({100 * self.done / max(1, self.total):.1f}%), "
-                         f"{rate:.1f} runs/s, {left:.0f} s left   ")
-        sys.stderr.flush()
-
-    def close(self):
-        if self.enabled:
-            sys.stderr.write("\n")
 
 
 def _client(workers: int | None, scheduler: str | None):
@@ -128,7 +105,7 @@ def run_campaign(spec: Spec, output: Path, workers: int | None = None, scheduler
     skipped = len(spec.runs()) - len(todo)
     if skipped:
         print(f"helifmu-campaign: {skipped} runs done already, {len(todo)} to go", file=sys.stderr)
-    bar = _Progress(len(todo), progress)
+    bar = RunsProgress(len(todo), progress)
     if todo:
         client, cluster = _client(workers, scheduler)
         scratch = None

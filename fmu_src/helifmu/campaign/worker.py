@@ -3,8 +3,8 @@
 The arguments are plain data (the SSP's bytes, the settings, the runs' values): nothing that
 cannot be pickled crosses the network. Each worker process extracts the SSP once and keeps
 its FMUs instantiated in a :class:`Session` for every chunk of the same campaign: a run is
-fmi2Reset, the parameters, initialization and the steps, in the master's compiled loop
-(:mod:`helifmu.loop`; through fmpy where it cannot be built). A run that fails is a row with
+fmi2Reset, the parameters, initialization and the steps, through the master's engine
+(:mod:`helifmu.cosim.engines`: the compiled loop, or fmpy where it cannot be built). A run that fails is a row with
 its status and message: ``discard`` (an FMU refused a step: the run ended there),
 ``error`` (an FMU refused a call, say a parameter), ``timeout``, or ``exception``.
 """
@@ -15,13 +15,15 @@ import hashlib
 import shutil
 import tempfile
 import time as _time
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from ..cosim.engine import EngineError
+from ..cosim.engines import choose, open_engine
+from ..cosim.stepping import failure, initialize, read_back, steps
+from ..cosim.system import System
 from ..errors import UserError
-from ..cosim.master import Master, _Component, loop_of, read_table
 from ..report.metrics import LIMITS, TRACKED, run_metrics
 
 #: What a run records for its metrics and the envelope.
@@ -30,6 +32,11 @@ RECORDED = (*(f"Helicopter.{s}" for s in ("q1", "q2", "q3", "q4", "q5", "q6")),
 #: The states whose envelope over the runs the summary draws, and its time step (s).
 ENVELOPE = ("q1", "q2", "q3", "q6")
 ENVELOPE_STEP = 0.1
+#: A run's status by the engine's (:mod:`helifmu.cosim.engine`): a refused step, a refused
+#: call, the timeout.
+STATUS = {2: "discard", 3: "error", -1: "timeout"}
+#: The Controller's limits of the commands that the metrics take.
+LIMIT_NAMES = {f"Controller.{u}" for _, u, _ in LIMITS}
 _SESSIONS: dict = {}
 
 
@@ -54,97 +61,63 @@ class Session:
             path = self.dir / f"references_{i}_{Path(name).name}"
             path.write_text(text)
             self.references.append(path)
-        self.master = Master(self.ssp, settings["step_size"], settings["ordering"], settings["parameter_set"],
-                             tolerance=settings["tolerance"])
-        self.base = dict(self.master.parameters)
-        with zipfile.ZipFile(self.ssp) as z:
-            z.extractall(self.dir / "ssp")
-        self.comps = [_Component(n, self.dir / "ssp" / src, self.dir / "fmus")
-                      for n, src in self.master.system.components.items()]
-        names = [f"{c.name}.{o}" for c in self.comps for o in c.outputs]
+        self.system = System(self.ssp)
+        self.base = self.system.values(settings["parameter_set"])
+        self.system.open(self.dir)
+        names = self.system.outputs
         self.recorded = [n for n in RECORDED if n in names]
-        self.recorded_index = [names.index(n) for n in self.recorded]   # in the loop's values
-        self.player = next((i for i, c in enumerate(self.comps) if c.name == "References"), None)
-        self.tables = [read_table(p, self.comps[self.player].md) for p in self.references] \
+        self.recorded_index = [names.index(n) for n in self.recorded]   # in the values of all outputs
+        self.player = self.system.index("References")
+        self.tables = [self.system.read_table(p) for p in self.references] \
             if self.references and self.player is not None else []
         if self.tables:
-            self.comps[self.player].table = self.tables[0]
-        self.engine = self.master.engine_for(self.comps)
-        self.loop = None
-        if self.engine == "compiled":
-            self.master._wire(self.comps)
-            self.loop = loop_of(self.comps, self.recorded)
+            self.system.components[self.player].table = self.tables[0]
+        self.loop = open_engine(choose("auto")[0], self.system, self.recorded)
         self.used = False
-        self.controller = next((i for i, c in enumerate(self.comps) if c.name == "Controller"), None)
 
     def close(self):
-        if self.loop is not None:
-            self.loop.free()
+        self.loop.free()
         shutil.rmtree(self.dir, ignore_errors=True)
-
-    def limits(self) -> dict:
-        """The Controller's limits of the commands, after initialization."""
-        if self.controller is None:
-            return {}
-        c = self.comps[self.controller]
-        names = sorted({u for _, u, _ in LIMITS if u in c.vr})
-        return {f"Controller.{n}": v for n, v in zip(names, self.loop.get(self.controller, [c.vr[n] for n in names]))}
 
     def run(self, values: dict, reference: int) -> tuple[str, str, np.ndarray, np.ndarray, dict]:
         """One run: (status, message, time, recorded rows, parameters for the metrics)."""
         s = self.settings
-        start, h = self.master.system.start_time, s["step_size"]
+        start, h = self.system.start_time, s["step_size"]
         n_steps = int(round((s["stop_time"] - start) / h))
-        if self.loop is None:   # through fmpy: the master as it is
-            return self._run_fmpy(values, reference, start, h, n_steps)
-        from ..cosim.compiled import LoopError
-
+        gauss_seidel = s["ordering"] == "gauss-seidel"
         loop = self.loop
         if self.tables:
             loop.table(self.player, *self.tables[reference])
         rows = np.empty((n_steps + 1, len(self.recorded)))
         done, status, message, limits = 0, "ok", "", {}
         try:
-            loop.setup(start, s["tolerance"], reset=self.used)
-            self.used = True
-            self.master.parameters = {**self.base, **values}
-            for i, vr, value in self.master.parameter_calls(self.comps):
-                loop.set(i, [vr], [value])
-            loop.initialize(s["ordering"] == "gauss-seidel")
-            limits = self.limits()
+            try:
+                initialize(loop, self.system, {**self.base, **values}, start, s["tolerance"], gauss_seidel,
+                           reset=self.used)
+            finally:
+                self.used = True
+            limits = {k: v for k, v in read_back(loop, self.system).items() if k in LIMIT_NAMES}
             rows[0] = loop.values()[self.recorded_index]
             try:
-                done = loop.run(start, h, 0, n_steps, s["ordering"] == "gauss-seidel", True,
-                                deadline=loop.clock() + s["timeout"], rows=rows[1:])
+                for k0, block in steps(loop, start, h, n_steps, gauss_seidel,
+                                       deadline=loop.clock() + s["timeout"]):
+                    rows[1 + k0:1 + k0 + len(block)] = block
+                    done = k0 + len(block)
             finally:
-                done = loop.done
                 loop.terminate()
-        except LoopError as e:
-            who = self.comps[e.component].name + ": " if e.component >= 0 else ""
-            status = {2: "discard", 3: "error", -1: "timeout"}.get(e.status, "error")
-            message = who + (e.message or "a call failed")
+        except EngineError as e:
+            status = STATUS.get(e.status, "error")
+            done = e.step if e.step is not None else 0
+            message = str(failure(self.system, e))
             if status == "timeout":
                 message = (f"timeout = {s['timeout']:g} s of wall time reached at t = "
-                           f"{start + h * loop.done:g} s of {s['stop_time']:g} s")
+                           f"{start + h * done:g} s of {s['stop_time']:g} s")
             if status == "error":
                 done = -1   # nothing recorded
         except UserError as e:
             status, message, done = "error", str(e), -1
         time = start + h * np.arange(done + 1) if done >= 0 else np.zeros(0)
         return status, message, time, rows[:done + 1] if done >= 0 else rows[:0], limits
-
-    def _run_fmpy(self, values, reference, start, h, n_steps):
-        master = Master(self.ssp, h, self.settings["ordering"], self.settings["parameter_set"],
-                        {**self.base, **values}, self.settings["tolerance"],
-                        references=self.references[reference] if self.references else None, engine="fmpy")
-        try:
-            result = master.run(self.settings["stop_time"])
-        except UserError as e:
-            return "error", str(e), np.zeros(0), np.zeros((0, len(self.recorded))), {}
-        rows = np.column_stack([result[n] for n in self.recorded])
-        limits = {k: v for k, v in (result.parameters or {}).items() if k.startswith("Controller.")}
-        return ("discard" if result.stopped else "ok"), result.stopped or "", result.time, rows, limits
-
 
 def session(ssp_bytes: bytes, settings: dict) -> Session:
     """This process's Session of the campaign (made at its first chunk)."""
@@ -171,7 +144,7 @@ def run_chunk(ssp_bytes: bytes, settings: dict, runs: list) -> tuple[list[dict],
     envelope grid: ``{reference: (min, max, n)}``."""
     ses = session(ssp_bytes, settings)
     rows, envelopes = [], {}
-    start, h = ses.master.system.start_time, settings["step_size"]
+    start, h = ses.system.start_time, settings["step_size"]
     n_steps = int(round((settings["stop_time"] - start) / h))
     grid = envelope_grid(start, h, n_steps)
     # the envelope's rows: the states, then their references

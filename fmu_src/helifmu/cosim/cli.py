@@ -1,8 +1,8 @@
-"""``helifmu-loop``: the command line of :class:`helifmu.master.Master` (``--help``).
+"""``helifmu-loop``: the command line of :class:`helifmu.cosim.master.Master` (``--help``).
 
 Before anything runs, the output's suffix and folder are checked; the run streams every
 recorded row into the results file; the step metrics come from every step of the run
-(:class:`helifmu.stepstream.StepStream`), the figure from the file sink's thinned copy.
+(:class:`helifmu.cosim.stepstream.StepStream`), the figure from the file sink's thinned copy.
 """
 from __future__ import annotations
 
@@ -15,7 +15,9 @@ from pathlib import Path
 from ..cli import HelpFormatter, deferred_interrupt, named_numbers
 from ..errors import UserError
 from ..report.figure import plot
-from .master import ENGINES, ORDERINGS, REPO_MODELS, Master
+from ..paths import MODELS_ENV, models_dir
+from .engines import ENGINES
+from .master import ORDERINGS, Master
 from .sinks import SINKS, sink_for
 
 #: The largest step, times the attitude loop's natural frequency sqrt(Kp_att), that the
@@ -33,9 +35,10 @@ def parser() -> argparse.ArgumentParser:
                     "every output of every FMU as it goes (CSV, MATLAB .mat or Parquet) and a figure (PNG) beside "
                     "it. A refused step ends the run with the results so far (exit status 1); a user error is one "
                     "line (exit status 2); Ctrl-C ends the run with 'interrupted' (exit status 130).")
-    ap.add_argument("ssp", type=Path, nargs="?", default=REPO_MODELS / "HelicopterLoop.ssp",
+    ap.add_argument("ssp", type=Path, nargs="?",
                     help="the SSP 1.0 archive to run: components, connections by name, parameter sets "
-                         "(default: models/HelicopterLoop.ssp of this checkout)")
+                         f"(default: HelicopterLoop.ssp in ${MODELS_ENV} if set, else in ./models, where "
+                         "build_fmu.py writes it)")
     ap.add_argument("--stop-time", type=float, help="end time in s (default: the SSP's DefaultExperiment)")
     ap.add_argument("--step-size", type=float, default=0.01,
                     help="communication step in s; it must divide the run (stop time - start time) into whole "
@@ -99,6 +102,8 @@ def run_loop(argv) -> int:
     from ..report.metrics import table
 
     args = parser().parse_args(argv)
+    if args.ssp is None:
+        args.ssp = models_dir() / "HelicopterLoop.ssp"
     values = named_numbers(args.set)
     if args.output_interval is not None and not (args.output_interval > 0 and math.isfinite(args.output_interval)):
         raise UserError(f"--output-interval {args.output_interval:g}: must be a positive number of seconds "
@@ -116,6 +121,9 @@ def run_loop(argv) -> int:
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
                     args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange,
                     references=args.references, engine=args.engine)
+    if args.engine == "auto" and master.engine_to_run(args.real_time) and master.fallback:
+        print(f"helifmu-loop: the compiled engine cannot run here ({master.fallback}): running on fmpy",
+              file=sys.stderr)
     with deferred_interrupt():
         result = master.run(args.stop_time, progress=not args.no_progress, sink=sink,
                             output_interval=args.output_interval, real_time=args.real_time)

@@ -2,7 +2,7 @@
 :class:`CsvSink`, :class:`MatSink` and :class:`ParquetSink` (streamed to a file, with a
 thinned copy of at most :data:`PLOT_POINTS` rows for the figure); and :class:`Recorder`,
 which the master feeds every step: it passes the rows of the output interval on to the sink
-and every row to the step metrics (:class:`helifmu.stepstream.StepStream`), so that these
+and every row to the step metrics (:class:`helifmu.cosim.stepstream.StepStream`), so that these
 come from every step whatever the output interval and the figure's thinning.
 
 A sink has ``open(names, n_rows)``, ``write_many(times, rows)`` and ``close()``, which
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import check_interrupt, interrupted
+from ..cli import check_interrupt
 from .stepstream import StepStream
 
 #: The most rows a file sink keeps in memory for the figure.
@@ -22,7 +22,7 @@ PLOT_POINTS = 20000
 
 
 class MemorySink:
-    """Keeps every row written: the Result of :meth:`helifmu.master.Master.run` without a file."""
+    """Keeps every row written: the Result of :meth:`helifmu.cosim.master.Master.run` without a file."""
 
     def open(self, names, n_rows):
         self.names, self.blocks = names, []
@@ -82,11 +82,11 @@ class CsvSink(Thinned):
         self.f.write((",".join(["time", *names]) + "\n").encode())
 
     def write_many(self, times, rows):
-        from . import compiled as loop
+        from . import compiled
 
         data = np.column_stack([times, rows])
-        if loop.available():
-            self.f.write(loop.csv_lines(data))
+        if compiled.available():
+            self.f.write(compiled.csv_lines(data))
         else:
             self.f.write("".join(",".join(map(repr, r)) + "\n" for r in data.tolist()).encode())
         self.thin_many(data)
@@ -99,7 +99,7 @@ class CsvSink(Thinned):
 class MatSink(Thinned):
     """A MATLAB file (v5): ``time`` and one struct per component, ``Helicopter.q1`` as in the
     SSP. Rows go to a scratch file beside it as they come, in blocks stored column by column,
-    then each column is copied block by block into the .mat (:mod:`helifmu.matfile`): the
+    then each column is copied block by block into the .mat (:mod:`helifmu.cosim.matfile`): the
     memory does not grow with the run."""
 
     def __init__(self, path):
@@ -204,15 +204,11 @@ class Recorder:
     then ``steps(k0, rows)`` for the rows after steps k0, k0 + 1, ... (in order),
     ``close()``."""
 
-    BLOCK = 256   # rows buffered from single steps before they are passed on
-
     def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1):
         self.sink, self.names, self.n_steps, self.start, self.h, self.every = sink, names, n_steps, start, h, every
         # kept whole in memory, every step: the metrics can come from the rows (step_metrics) when
         # asked for, and the run does not pay for them; otherwise they are streamed
         self.stream = StepStream(names) if not (isinstance(sink, MemorySink) and every == 1) else StepStream([])
-        self.buffer: list = []
-        self.k0 = 0
         self.done = 0   # steps recorded
         sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
 
@@ -240,26 +236,9 @@ class Recorder:
             self.stream.add(times, rows)
         self.done = int(ks[-1]) + 1
 
-    def step(self, k: int, row):
-        """The row after step k (one at a time: buffered)."""
-        if interrupted():
-            self.flush()
-            check_interrupt()
-        if not self.buffer:
-            self.k0 = k
-        self.buffer.append(row)
-        if len(self.buffer) >= self.BLOCK:
-            self.flush()
-
-    def flush(self):
-        if self.buffer:
-            rows, self.buffer = np.array(self.buffer, float).reshape(len(self.buffer), -1), []
-            self.steps(self.k0, rows)
-
     def close(self):
         """``(time, values)`` of the sink, and the step metrics of every step (None for a run
-        kept whole in memory: :func:`helifmu.metrics.step_metrics` of its rows gives them)."""
-        self.flush()
+        kept whole in memory: :func:`helifmu.report.metrics.step_metrics` of its rows gives them)."""
         time, values = self.sink.close()
         if isinstance(self.sink, MemorySink) and self.every == 1:
             return time, values, None

@@ -1,6 +1,6 @@
 """Step-response numbers computed as the run goes, from every communication step (not from
 the recorded or the figure's rows): :class:`StepStream` gives what
-:func:`helifmu.metrics.step_metrics` gives on the full series, in constant memory.
+:func:`helifmu.report.metrics.step_metrics` gives on the full series, in constant memory.
 
 Each change of a reference opens a window that the next change of any reference (or the end)
 closes; inside it the rise (first 10% and 90% crossings), the settling (the sample after the
@@ -100,7 +100,7 @@ class _Window:
 class StepStream:
     """The step metrics of a run fed its rows (every step) in order: :meth:`add` rows of
     the outputs *names* (``References.q1_ref``, ``Helicopter.q1`` ...), :meth:`metrics` at the
-    end: the list :func:`helifmu.metrics.step_metrics` would give for all of them."""
+    end: the list :func:`helifmu.report.metrics.step_metrics` would give for all of them."""
 
     def __init__(self, names):
         index = {n: i for i, n in enumerate(names)}

@@ -1,9 +1,10 @@
 """The master's inner loop in C (``loop.c``): FMI 2.0 and 3.0 Co-Simulation FMUs (or tables) stepped
-without Python between the calls. :class:`CompiledLoop` wraps it with ctypes; the library is
-compiled on first use with the system C compiler into the user's cache
-(``$XDG_CACHE_HOME/helifmu``, a name from a hash of the source), and :func:`available` says
-whether that is possible here (Linux with ``cc``); :class:`helifmu.master.Master` falls back
-to fmpy's wrappers where it is not.
+without Python between the calls. :class:`CompiledLoop` wraps it with ctypes (an engine of
+:mod:`helifmu.cosim.engine`); :func:`build` compiles the library with the system C compiler
+into the user's cache (``$XDG_CACHE_HOME/helifmu``, a name from a hash of the sources), which
+the first use does too; :func:`available` says whether it can run here (Linux, and it built
+and loaded: else :func:`error` says why); :class:`helifmu.cosim.master.Master` runs on fmpy's
+wrappers where it cannot.
 """
 from __future__ import annotations
 
@@ -19,8 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ...errors import HelifmuError
+from ...paths import FMI_HEADERS, RUNTIME
+from ..engine import DEADLINE, Engine, EngineError
+
 SOURCE = Path(__file__).with_name("loop.c")
 SHORTEST = Path(__file__).with_name("shortest.c")   # included by loop.c
+STEPTABLE = RUNTIME / "steptable.h"   # included by loop.c
 
 
 def ryu_tables() -> str:
@@ -66,33 +72,56 @@ _SIGNATURES = {
 }
 
 
+class BuildError(HelifmuError):
+    """The compiled loop could not be built or loaded here (the message says why, in one line)."""
+
+
 def _cache() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "helifmu"
 
 
-def library():
-    """The compiled loop (ctypes.CDLL), compiled if it is not in the cache yet."""
-    global _lib, _error
-    if _lib is not None:
-        return _lib
-    from ...paths import FMI_HEADERS
-
+def build() -> Path:
+    """The compiled loop's library in the user's cache, compiled with ``cc`` if it is not
+    there yet; a :class:`BuildError` if it cannot be."""
     source = SOURCE.read_bytes()
     tables = ryu_tables()
-    tag = hashlib.sha256(source + SHORTEST.read_bytes() + tables.encode() + (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
+    tag = hashlib.sha256(source + SHORTEST.read_bytes() + STEPTABLE.read_bytes() + tables.encode() +
+                         (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
                          (FMI_HEADERS / "fmi3Functions.h").read_bytes()).hexdigest()[:16]
     path = _cache() / f"loop-{tag}.so"
-    if not path.exists():
+    if path.exists():
+        return path
+    if not shutil.which("cc"):
+        raise BuildError("no C compiler (cc)")
+    try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:   # then renamed: no half-written library
             out = Path(tmp) / path.name
             (Path(tmp) / "ryu_tables.h").write_text(tables)
             subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", "-D_POSIX_C_SOURCE=200809L",
-                            f"-I{FMI_HEADERS}", f"-I{tmp}", f"-I{SOURCE.parent}", str(SOURCE), "-o", str(out),
-                            "-ldl", "-lm"],
+                            f"-I{FMI_HEADERS}", f"-I{tmp}", f"-I{SOURCE.parent}", f"-I{RUNTIME}", str(SOURCE),
+                            "-o", str(out), "-ldl", "-lm"],
                            check=True, capture_output=True)
             os.replace(out, path)
-    lib = ctypes.CDLL(str(path))
+    except subprocess.CalledProcessError as e:
+        said = next((line for line in e.stderr.decode("utf-8", "replace").splitlines() if "error" in line),
+                    f"exit status {e.returncode}")
+        raise BuildError(f"cc failed: {said}") from None
+    except OSError as e:
+        raise BuildError(str(e)) from None
+    return path
+
+
+def library():
+    """The compiled loop (ctypes.CDLL), built (:func:`build`) if it is not in the cache yet."""
+    global _lib
+    if _lib is not None:
+        return _lib
+    path = build()
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as e:
+        raise BuildError(f"cannot load {path}: {e}") from None
     for name, (restype, argtypes) in _SIGNATURES.items():
         f = getattr(lib, name)
         f.restype, f.argtypes = restype, argtypes
@@ -101,7 +130,7 @@ def library():
 
 
 def available() -> bool:
-    """Whether the compiled loop can run here (Linux, a C compiler or a cached library)."""
+    """Whether the compiled loop can run here (Linux, built and loaded: :func:`library`)."""
     global _error
     if not sys.platform.startswith("linux"):
         return False
@@ -109,12 +138,16 @@ def available() -> bool:
         return True
     if _error is None:
         try:
-            if not shutil.which("cc") and not list(_cache().glob("loop-*.so")):
-                raise FileNotFoundError("no C compiler (cc)")
             library()
-        except (OSError, subprocess.CalledProcessError) as e:
+        except BuildError as e:
             _error = str(e)
     return _error is None
+
+
+def error() -> str | None:
+    """Why the compiled loop cannot run here: building or loading it failed (None: it runs, or
+    has not been tried, or this is not Linux)."""
+    return _error
 
 
 def _array(kind, values):
@@ -122,16 +155,7 @@ def _array(kind, values):
     return (kind * max(1, len(values)))(*values)
 
 
-class LoopError(Exception):
-    """A call of the loop failed: *status* (2 Discard, 3 Error, -1 the deadline), the
-    component's index and its last message."""
-
-    def __init__(self, status: int, component: int, message: str):
-        super().__init__(message)
-        self.status, self.component, self.message = status, component, message
-
-
-class CompiledLoop:
+class CompiledLoop(Engine):
     """FMUs (and tables) connected and stepped in C.
 
     Parameters
@@ -159,7 +183,7 @@ class CompiledLoop:
         self.handle = lib.loop_new(n, enc("binary"), versions, enc("name"), enc("guid"), enc("resources"), err,
                                    len(err))
         if not self.handle:
-            raise LoopError(3, -1, err.value.decode("utf-8", "replace"))
+            raise EngineError(3, -1, err.value.decode("utf-8", "replace"))
         self.names = [c["name"] for c in components]
         for i, c in enumerate(components):
             if "table" in c:
@@ -182,7 +206,7 @@ class CompiledLoop:
         if status:
             i = self.lib.loop_failed(self.handle)
             message = (self.lib.loop_message(self.handle, i) or b"").decode("utf-8", "replace")
-            raise LoopError(status, i, message)
+            raise EngineError(status, i, message)
 
     def setup(self, start: float, tolerance: float | None = None, reset: bool = False):
         """(fmi2Reset and) fmi2SetupExperiment of every component."""
@@ -207,7 +231,7 @@ class CompiledLoop:
     def run(self, start: float, h: float, k0: int, n_steps: int, gauss_seidel: bool = True, exchange: bool = True,
             deadline: float = 0.0, rows: np.ndarray | None = None) -> int:
         """Steps k0 .. k0 + n_steps - 1, the recorded values into *rows* (n_steps x
-        n_record); the number of steps done. A refused call raises :class:`LoopError`
+        n_record); the number of steps done. A refused call raises :class:`~helifmu.cosim.engine.EngineError`
         after the steps done are in *rows*."""
         done = c_long(0)
         buf = None if rows is None else rows.ctypes.data_as(c_void_p)
@@ -215,7 +239,7 @@ class CompiledLoop:
                                    buf, ctypes.byref(done))
         self.done = done.value
         if status == -1:
-            raise LoopError(-1, -1, "the run took longer than its deadline")
+            raise EngineError(DEADLINE, -1, "the run took longer than its deadline")
         self._check(status)
         return done.value
 

@@ -22,6 +22,7 @@
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
 #include "shortest.c"   /* included, not compiled alone: the repr-style formatter */
+#include "steptable.h"  /* helifmu/runtime: the references' lookup, as the References FMU plays them */
 
 #define MESSAGE 1024
 
@@ -212,11 +213,7 @@ int loop_table(Loop *loop, int i, int n_rows, int n_columns, const double *times
 
 static void show(Component *k, double t)
 {
-    double limit = t + 1e-9 * fmax(1.0, fabs(t));
-    int i = 0;
-    while (i < k->n_rows && k->times[i] <= limit)
-        i++;
-    i = i > 0 ? i - 1 : 0;
+    int i = steptable_row(k->times, k->n_rows, t);
     memcpy(k->shown, k->rows + (size_t)i * (size_t)k->n_columns, sizeof(double) * (size_t)k->n_columns);
 }
 
