@@ -26,9 +26,11 @@
 
 #define MESSAGE 1024
 
+typedef struct Ops Ops;
+
 typedef struct {
+    const Ops *ops;                    /* what its kind (FMI 2.0, FMI 3.0, a table) does at each call */
     void *lib;
-    int version;                       /* 2 or 3 */
     fmi2Component c;
     fmi3InstantiateCoSimulationTYPE *instantiate3;
     fmi3FreeInstanceTYPE *free_instance3;
@@ -113,6 +115,178 @@ static void *symbol(Component *k, const char *name, char *err, size_t n)
     return f;
 }
 
+/* What each kind of component does at each call of the loop: an FMI 2.0 or 3.0 FMU, or a table.
+   Each returns an FMI status (a table: always OK). */
+struct Ops {
+    int (*load)(Component *k, const char *name, const char *guid, const char *resources, char *err, size_t n);
+    int (*setup)(Component *k, int reset, int tolerance_defined, double tolerance, double start);
+    int (*get)(Component *k, const unsigned *vr, size_t n, double *values);
+    int (*set)(Component *k, const unsigned *vr, size_t n, const double *values);
+    int (*enter)(Component *k);
+    int (*exit)(Component *k);
+    int (*step)(Component *k, double t, double h);
+    void (*terminate)(Component *k);
+    void (*free_instance)(Component *k);
+};
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+#define LOAD(field, name)                                         \
+    if (!(k->field = (name##TYPE *)symbol(k, #name, err, n)))     \
+        return 1;
+
+static int fmi2_load(Component *k, const char *name, const char *guid, const char *resources, char *err, size_t n)
+{
+    LOAD(instantiate, fmi2Instantiate) LOAD(free_instance, fmi2FreeInstance)
+    LOAD(setup, fmi2SetupExperiment) LOAD(enter, fmi2EnterInitializationMode)
+    LOAD(exit_, fmi2ExitInitializationMode) LOAD(terminate, fmi2Terminate) LOAD(reset, fmi2Reset)
+    LOAD(get, fmi2GetReal) LOAD(set, fmi2SetReal) LOAD(step, fmi2DoStep)
+    k->cb.logger = logger;
+    k->cb.allocateMemory = calloc;
+    k->cb.freeMemory = free;
+    k->cb.componentEnvironment = k;
+    k->c = k->instantiate(name, fmi2CoSimulation, guid, resources, &k->cb, fmi2False, fmi2False);
+    if (!k->c) {
+        snprintf(err, n, "%s: %s", name, k->message[0] ? k->message : "fmi2Instantiate failed");
+        return 1;
+    }
+    return 0;
+}
+
+static int fmi3_load(Component *k, const char *name, const char *guid, const char *resources, char *err, size_t n)
+{
+    LOAD(instantiate3, fmi3InstantiateCoSimulation) LOAD(free_instance3, fmi3FreeInstance)
+    LOAD(enter3, fmi3EnterInitializationMode) LOAD(exit3, fmi3ExitInitializationMode)
+    LOAD(terminate3, fmi3Terminate) LOAD(reset3, fmi3Reset) LOAD(get3, fmi3GetFloat64)
+    LOAD(set3, fmi3SetFloat64) LOAD(step3, fmi3DoStep)
+    /* loggingOn: FMI 3.0 calls no logMessage at all without it, and the reasons are wanted */
+    k->c = k->instantiate3(name, guid, resources, fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, k, logger3,
+                           NULL);
+    if (!k->c) {
+        snprintf(err, n, "%s: %s", name, k->message[0] ? k->message : "fmi3InstantiateCoSimulation failed");
+        return 1;
+    }
+    return 0;
+}
+#undef LOAD
+
+static int fmi2_setup(Component *k, int reset, int tolerance_defined, double tolerance, double start)
+{
+    fmi2Status s = reset ? k->reset(k->c) : fmi2OK;
+    if (s <= fmi2Warning)
+        s = k->setup(k->c, tolerance_defined, tolerance, start, fmi2False, 0.0);
+    return (int)s;
+}
+
+static int fmi3_setup(Component *k, int reset, int tolerance_defined, double tolerance, double start)
+{
+    k->tolerance_defined = tolerance_defined;   /* the experiment goes to fmi3EnterInitializationMode */
+    k->tolerance = tolerance;
+    k->start = start;
+    return reset ? (int)k->reset3(k->c) : 0;
+}
+
+static int fmi2_get(Component *k, const unsigned *vr, size_t n, double *values)
+{
+    return (int)k->get(k->c, vr, n, values);
+}
+
+static int fmi3_get(Component *k, const unsigned *vr, size_t n, double *values)
+{
+    return (int)k->get3(k->c, vr, n, values, n);
+}
+
+static int fmi2_set(Component *k, const unsigned *vr, size_t n, const double *values)
+{
+    return (int)k->set(k->c, vr, n, values);
+}
+
+static int fmi3_set(Component *k, const unsigned *vr, size_t n, const double *values)
+{
+    return (int)k->set3(k->c, vr, n, values, n);
+}
+
+static int fmi2_enter(Component *k) { return (int)k->enter(k->c); }
+
+static int fmi3_enter(Component *k)
+{
+    return (int)k->enter3(k->c, k->tolerance_defined, k->tolerance, k->start, fmi3False, 0.0);
+}
+
+static int fmi2_exit(Component *k) { return (int)k->exit_(k->c); }
+static int fmi3_exit(Component *k) { return (int)k->exit3(k->c); }
+
+static int fmi2_step(Component *k, double t, double h)
+{
+    double t0 = now();
+    int s = (int)k->step(k->c, t, h, fmi2True);
+    k->step_time += now() - t0;
+    return s;
+}
+
+static int fmi3_step(Component *k, double t, double h)
+{
+    fmi3Boolean event = fmi3False, end = fmi3False, early = fmi3False;
+    double reached = t, t0 = now();
+    int s = (int)k->step3(k->c, t, h, fmi3True, &event, &end, &early, &reached);
+    k->step_time += now() - t0;
+    return s <= fmi2Warning && end ? fmi2Discard : s;   /* the FMU asks to end the run: a refused step */
+}
+
+static void fmi2_terminate(Component *k) { (void)k->terminate(k->c); }
+static void fmi3_terminate(Component *k) { (void)k->terminate3(k->c); }
+static void fmi2_free(Component *k) { k->free_instance(k->c); }
+static void fmi3_free(Component *k) { k->free_instance3(k->c); }
+
+/* A table: n_rows rows of n_columns outputs (value references 0..n_columns-1) from its times,
+   shown at the start time and after each step. */
+static void show(Component *k, double t)
+{
+    int i = steptable_row(k->times, k->n_rows, t);
+    memcpy(k->shown, k->rows + (size_t)i * (size_t)k->n_columns, sizeof(double) * (size_t)k->n_columns);
+}
+
+static int table_setup(Component *k, int reset, int tolerance_defined, double tolerance, double start)
+{
+    (void)reset; (void)tolerance_defined; (void)tolerance;
+    show(k, start);
+    return 0;
+}
+
+static int table_get(Component *k, const unsigned *vr, size_t n, double *values)
+{
+    for (size_t j = 0; j < n; j++)
+        values[j] = vr[j] < (unsigned)k->n_columns ? k->shown[vr[j]] : 0.0;
+    return 0;
+}
+
+static int table_set(Component *k, const unsigned *vr, size_t n, const double *values)
+{
+    (void)k; (void)vr; (void)n; (void)values;
+    return 0;
+}
+
+static int table_none(Component *k) { (void)k; return 0; }
+static void table_nothing(Component *k) { (void)k; }
+
+static int table_step(Component *k, double t, double h)
+{
+    show(k, t + h);
+    return 0;
+}
+
+static const Ops FMI2_OPS = {fmi2_load, fmi2_setup, fmi2_get, fmi2_set, fmi2_enter, fmi2_exit, fmi2_step,
+                             fmi2_terminate, fmi2_free};
+static const Ops FMI3_OPS = {fmi3_load, fmi3_setup, fmi3_get, fmi3_set, fmi3_enter, fmi3_exit, fmi3_step,
+                             fmi3_terminate, fmi3_free};
+static const Ops TABLE_OPS = {NULL, table_setup, table_get, table_set, table_none, table_none, table_step,
+                              table_nothing, table_nothing};
+
 void loop_free(Loop *loop);
 
 /* A loop of *n* components: binaries[i] the FMU's binary (NULL: a table, given by
@@ -128,6 +302,7 @@ Loop *loop_new(int n, const char **binaries, const int *versions, const char **n
     loop->offset = (int *)calloc((size_t)n + 1, sizeof(int));
     for (int i = 0; i < n; i++) {
         Component *k = &loop->comp[i];
+        k->ops = &TABLE_OPS;
         if (!binaries[i])
             continue;
         k->lib = dlopen(binaries[i], RTLD_NOW | RTLD_LOCAL);
@@ -136,40 +311,8 @@ Loop *loop_new(int n, const char **binaries, const int *versions, const char **n
             loop_free(loop);
             return NULL;
         }
-#define LOAD(field, name)                                                  \
-        if (!(k->field = (name##TYPE *)symbol(k, #name, err, err_size))) { \
-            loop_free(loop);                                               \
-            return NULL;                                                   \
-        }
-        k->version = versions[i];
-        if (k->version == 3) {
-            LOAD(instantiate3, fmi3InstantiateCoSimulation) LOAD(free_instance3, fmi3FreeInstance)
-            LOAD(enter3, fmi3EnterInitializationMode) LOAD(exit3, fmi3ExitInitializationMode)
-            LOAD(terminate3, fmi3Terminate) LOAD(reset3, fmi3Reset) LOAD(get3, fmi3GetFloat64)
-            LOAD(set3, fmi3SetFloat64) LOAD(step3, fmi3DoStep)
-            /* loggingOn: FMI 3.0 calls no logMessage at all without it, and the reasons are wanted */
-            k->c = k->instantiate3(names[i], guids[i], resources[i], fmi3False, fmi3True, fmi3False, fmi3False,
-                                   NULL, 0, k, logger3, NULL);
-            if (!k->c) {
-                snprintf(err, err_size, "%s: %s", names[i],
-                         k->message[0] ? k->message : "fmi3InstantiateCoSimulation failed");
-                loop_free(loop);
-                return NULL;
-            }
-            continue;
-        }
-        LOAD(instantiate, fmi2Instantiate) LOAD(free_instance, fmi2FreeInstance)
-        LOAD(setup, fmi2SetupExperiment) LOAD(enter, fmi2EnterInitializationMode)
-        LOAD(exit_, fmi2ExitInitializationMode) LOAD(terminate, fmi2Terminate) LOAD(reset, fmi2Reset)
-        LOAD(get, fmi2GetReal) LOAD(set, fmi2SetReal) LOAD(step, fmi2DoStep)
-#undef LOAD
-        k->cb.logger = logger;
-        k->cb.allocateMemory = calloc;
-        k->cb.freeMemory = free;
-        k->cb.componentEnvironment = k;
-        k->c = k->instantiate(names[i], fmi2CoSimulation, guids[i], resources[i], &k->cb, fmi2False, fmi2False);
-        if (!k->c) {
-            snprintf(err, err_size, "%s: %s", names[i], k->message[0] ? k->message : "fmi2Instantiate failed");
+        k->ops = versions[i] == 3 ? &FMI3_OPS : &FMI2_OPS;
+        if (k->ops->load(k, names[i], guids[i], resources[i], err, err_size)) {
             loop_free(loop);
             return NULL;
         }
@@ -184,7 +327,7 @@ void loop_free(Loop *loop)
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
         if (k->c)
-            k->version == 3 ? k->free_instance3(k->c) : k->free_instance(k->c);
+            k->ops->free_instance(k);
         if (k->lib)
             dlclose(k->lib);   /* as fmpy does: this extraction's copy, removed after the run */
         free(k->times); free(k->rows); free(k->shown); free(k->read_vr);   /* read: in loop->all */
@@ -209,12 +352,6 @@ int loop_table(Loop *loop, int i, int n_rows, int n_columns, const double *times
     memcpy(k->times, times, sizeof(double) * (size_t)n_rows);
     memcpy(k->rows, rows, sizeof(double) * (size_t)n_rows * (size_t)n_columns);
     return 0;
-}
-
-static void show(Component *k, double t)
-{
-    int i = steptable_row(k->times, k->n_rows, t);
-    memcpy(k->shown, k->rows + (size_t)i * (size_t)k->n_columns, sizeof(double) * (size_t)k->n_columns);
 }
 
 /* The wiring: component i reads the outputs read_vr[offsets[i]..offsets[i+1]) after each
@@ -249,39 +386,23 @@ int loop_wire(Loop *loop, const int *read_offsets, const unsigned *read_vr, cons
 
 #define FAILED(i, status) (loop->failed = (i), (int)(status))
 
-/* The FMI calls of a component, in its version. */
-static int get_values(Component *k, const unsigned *vr, size_t n, double *values)
-{
-    return k->version == 3 ? (int)k->get3(k->c, vr, n, values, n) : (int)k->get(k->c, vr, n, values);
-}
-
-static int set_values(Component *k, const unsigned *vr, size_t n, const double *values)
-{
-    return k->version == 3 ? (int)k->set3(k->c, vr, n, values, n) : (int)k->set(k->c, vr, n, values);
-}
-
 static int read_outputs(Loop *loop, int i)
 {
     Component *k = &loop->comp[i];
     if (!k->n_read)
         return 0;
-    if (!k->c) {
-        for (int j = 0; j < k->n_read; j++)
-            k->read[j] = k->read_vr[j] < (unsigned)k->n_columns ? k->shown[k->read_vr[j]] : 0.0;
-        return 0;
-    }
-    int s = get_values(k, k->read_vr, (size_t)k->n_read, k->read);
+    int s = k->ops->get(k, k->read_vr, (size_t)k->n_read, k->read);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
 static int transfer(Loop *loop, int i)
 {
     Component *k = &loop->comp[i];
-    if (!k->n_in || !k->c)
+    if (!k->n_in)
         return 0;
     for (int j = 0; j < k->n_in; j++)
         k->in_values[j] = loop->all[k->in_from[j]];
-    int s = set_values(k, k->in_vr, (size_t)k->n_in, k->in_values);
+    int s = k->ops->set(k, k->in_vr, (size_t)k->n_in, k->in_values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -293,22 +414,7 @@ int loop_setup(Loop *loop, int reset, int tolerance_defined, double tolerance, d
         k->step_time = 0.0;
         k->message[0] = '\0';
         k->message_status = 0;
-        if (!k->c) {
-            show(k, start);
-            continue;
-        }
-        if (k->version == 3) {   /* the experiment goes to fmi3EnterInitializationMode */
-            int s = reset ? (int)k->reset3(k->c) : 0;
-            k->tolerance_defined = tolerance_defined;
-            k->tolerance = tolerance;
-            k->start = start;
-            if (s > fmi2Warning)
-                return FAILED(i, s);
-            continue;
-        }
-        fmi2Status s = reset ? k->reset(k->c) : fmi2OK;
-        if (s <= fmi2Warning)
-            s = k->setup(k->c, tolerance_defined, tolerance, start, fmi2False, 0.0);
+        int s = k->ops->setup(k, reset, tolerance_defined, tolerance, start);
         if (s > fmi2Warning)
             return FAILED(i, s);
     }
@@ -318,21 +424,14 @@ int loop_setup(Loop *loop, int reset, int tolerance_defined, double tolerance, d
 int loop_set(Loop *loop, int i, const unsigned *vr, const double *values, int n)
 {
     Component *k = &loop->comp[i];
-    if (!k->c)
-        return 0;
-    int s = set_values(k, vr, (size_t)n, values);
+    int s = k->ops->set(k, vr, (size_t)n, values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
 int loop_get(Loop *loop, int i, const unsigned *vr, double *values, int n)
 {
     Component *k = &loop->comp[i];
-    if (!k->c) {
-        for (int j = 0; j < n; j++)
-            values[j] = vr[j] < (unsigned)k->n_columns ? k->shown[vr[j]] : 0.0;
-        return 0;
-    }
-    int s = get_values(k, vr, (size_t)n, values);
+    int s = k->ops->get(k, vr, (size_t)n, values);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -344,12 +443,9 @@ int loop_initialize(Loop *loop, int gauss_seidel)
     int r;
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
-        if (k->c) {
-            int s = k->version == 3 ? (int)k->enter3(k->c, k->tolerance_defined, k->tolerance, k->start, fmi3False, 0.0)
-                                    : (int)k->enter(k->c);
-            if (s > fmi2Warning)
-                return FAILED(i, s);
-        }
+        int s = k->ops->enter(k);
+        if (s > fmi2Warning)
+            return FAILED(i, s);
     }
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
@@ -360,11 +456,9 @@ int loop_initialize(Loop *loop, int gauss_seidel)
             if ((r = transfer(loop, i)))
                 return r;
         }
-        if (k->c) {
-            int s = k->version == 3 ? (int)k->exit3(k->c) : (int)k->exit_(k->c);
-            if (s > fmi2Warning)
-                return FAILED(i, s);
-        }
+        int s = k->ops->exit(k);
+        if (s > fmi2Warning)
+            return FAILED(i, s);
     }
     for (int i = 0; i < loop->n; i++)
         if ((r = read_outputs(loop, i)))
@@ -372,33 +466,9 @@ int loop_initialize(Loop *loop, int gauss_seidel)
     return 0;
 }
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static int do_step(Loop *loop, int i, double t, double h)
 {
-    Component *k = &loop->comp[i];
-    double t0;
-    int s;
-    if (!k->c) {
-        show(k, t + h);
-        return 0;
-    }
-    t0 = now();
-    if (k->version == 3) {
-        fmi3Boolean event = fmi3False, end = fmi3False, early = fmi3False;
-        double reached = t;
-        s = (int)k->step3(k->c, t, h, fmi3True, &event, &end, &early, &reached);
-        if (s <= fmi2Warning && end)
-            s = fmi2Discard;   /* the FMU asks to end the run: a refused step */
-    } else {
-        s = (int)k->step(k->c, t, h, fmi2True);
-    }
-    k->step_time += now() - t0;
+    int s = loop->comp[i].ops->step(&loop->comp[i], t, h);
     return s > fmi2Warning ? FAILED(i, s) : 0;
 }
 
@@ -453,8 +523,7 @@ int loop_terminate(Loop *loop)
 {
     for (int i = 0; i < loop->n; i++) {
         Component *k = &loop->comp[i];
-        if (k->c)
-            k->version == 3 ? (void)k->terminate3(k->c) : (void)k->terminate(k->c);
+        k->ops->terminate(k);
     }
     return 0;
 }

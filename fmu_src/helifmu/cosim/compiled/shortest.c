@@ -38,6 +38,19 @@ static inline uint64_t ryu_mul_shift(uint64_t m, const uint64_t *mul, int32_t j)
     return (uint64_t)(((b0 >> 64) + b2) >> (j - 64));
 }
 
+/* One digit removed from vr, vp and vm (the bounds' digits are known to differ, or vm's is a
+   zero), noting whether those removed before from vr were all zeros and which was the last. */
+static inline void ryu_remove_digit(uint64_t *vr, uint64_t *vp, uint64_t *vm, int *vr_trailing_zeros,
+                                    uint8_t *last_removed, int32_t *removed)
+{
+    *vr_trailing_zeros &= *last_removed == 0;
+    *last_removed = (uint8_t)(*vr % 10);
+    *vr /= 10;
+    *vp /= 10;
+    *vm /= 10;
+    ++*removed;
+}
+
 /* The shortest digits of a finite positive double's bits: value = *digits x 10^*exponent. */
 static void ryu_d2d(uint64_t mantissa, uint32_t exponent, uint64_t *digits, int32_t *exp10)
 {
@@ -99,33 +112,12 @@ static void ryu_d2d(uint64_t mantissa, uint32_t exponent, uint64_t *digits, int3
             const uint64_t vp10 = vp / 10, vm10 = vm / 10;
             if (vp10 <= vm10)
                 break;
-            const uint32_t vm_mod = (uint32_t)(vm % 10);
-            const uint64_t vr10 = vr / 10;
-            const uint32_t vr_mod = (uint32_t)(vr % 10);
-            vm_trailing_zeros &= vm_mod == 0;
-            vr_trailing_zeros &= last_removed == 0;
-            last_removed = (uint8_t)vr_mod;
-            vr = vr10;
-            vp = vp10;
-            vm = vm10;
-            ++removed;
+            vm_trailing_zeros &= vm % 10 == 0;
+            ryu_remove_digit(&vr, &vp, &vm, &vr_trailing_zeros, &last_removed, &removed);
         }
-        if (vm_trailing_zeros) {
-            for (;;) {
-                const uint64_t vm10 = vm / 10;
-                const uint32_t vm_mod = (uint32_t)(vm % 10);
-                if (vm_mod != 0)
-                    break;
-                const uint64_t vp10 = vp / 10, vr10 = vr / 10;
-                const uint32_t vr_mod = (uint32_t)(vr % 10);
-                vr_trailing_zeros &= last_removed == 0;
-                last_removed = (uint8_t)vr_mod;
-                vr = vr10;
-                vp = vp10;
-                vm = vm10;
-                ++removed;
-            }
-        }
+        if (vm_trailing_zeros)
+            while (vm % 10 == 0)
+                ryu_remove_digit(&vr, &vp, &vm, &vr_trailing_zeros, &last_removed, &removed);
         if (vr_trailing_zeros && last_removed == 5 && vr % 2 == 0)
             last_removed = 4;   /* exactly halfway: round to even */
         output = vr + ((vr == vm && (!accept_bounds || !vm_trailing_zeros)) || last_removed >= 5);
