@@ -121,7 +121,7 @@ def _pretty(root) -> bytes:
 def write_ssp(path: Path, name: str, fmus: dict[str, Path], parameter_sets: dict[str, dict[str, float]],
               default_set: str, stop_time: float, step_size: float, tolerance: float = 1e-6) -> Path:
     """Write an SSP 1.0 archive with *fmus* (in this order: the Gauss–Seidel order of
-    :mod:`helifmu.master`), connections by name and the parameter sets; each component binds
+    :mod:`helifmu.cosim.master`), connections by name and the parameter sets; each component binds
     its values of *default_set*. *step_size* and *tolerance* are OMSimulator's (its
     fixed-step master)."""
     from .variables import UNITS

@@ -1,4 +1,5 @@
-"""A fixed-step co-simulation master on fmpy's FMU2Slave and FMU3Slave, driven by an SSP 1.0 file.
+"""A fixed-step co-simulation master driven by an SSP 1.0 file (:class:`~helifmu.cosim.system.System`),
+through one of its engines (:mod:`helifmu.cosim.engines`: the compiled loop, or fmpy's wrappers).
 
 Orderings, at each communication point t_k:
 

@@ -1,6 +1,6 @@
-"""The figure of a run of :class:`helifmu.master.Master` (PNG): for the helicopter loop the
+"""The figure of a run of :class:`helifmu.cosim.master.Master` (PNG): for the helicopter loop the
 positions, attitude, errors, tilt, velocities and commands against the references and limits,
-with the step-response numbers of every step (:attr:`helifmu.master.Result.steps`: from every
+with the step-response numbers of every step (:attr:`helifmu.cosim.master.Result.steps`: from every
 step of the run, not from the figure's rows); for any other system each output against time.
 """
 from __future__ import annotations

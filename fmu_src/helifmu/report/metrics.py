@@ -1,6 +1,6 @@
 """Step-response numbers of a closed-loop run: for every change of a reference, its rise
 time, settling time and overshoot, from the recorded outputs (``References.q1_ref`` ...
-and ``Helicopter.q1`` ..., as :class:`helifmu.master.Result` names them).
+and ``Helicopter.q1`` ..., as :class:`helifmu.cosim.master.Result` names them).
 """
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 /*
- * The inner loop of helifmu's co-simulation master in C (helifmu.loop wraps it with ctypes):
+ * The inner loop of helifmu's co-simulation master in C (helifmu.cosim.compiled wraps it with ctypes):
  * FMI 2.0 and 3.0 Co-Simulation FMUs loaded from their binaries, connected output to input, stepped
  * at a fixed communication step in Gauss-Seidel or Jacobi order, the recorded outputs written
- * into the caller's array. It does what helifmu.master does through fmpy, call for call
+ * into the caller's array. It does what helifmu.cosim.fmpy_engine does through fmpy, call for call
  * (the same FMI calls in the same order, so the same results), without Python between the
  * calls. A component can also be a table (piecewise-constant outputs from rows, as the
  * References FMU plays them), so that a scenario can change without building an FMU.

@@ -2,7 +2,7 @@
  * The shortest decimal form of a double that reads back as the same double, as Python's repr
  * writes it ("0.1", "1e-05", "1.7976931348623157e+308", "5e-324", "-0.0", "nan", "inf"):
  * Ulf Adams' Ryu (PLDI 2018), an exact method with 128-bit products. The two tables of
- * 125-bit powers of 5 (ryu_tables.h) are computed exactly by helifmu.loop (Python integers)
+ * 125-bit powers of 5 (ryu_tables.h) are computed exactly by helifmu.cosim.compiled (Python integers)
  * when the library is compiled.
  */
 #include <stdint.h>
