@@ -71,7 +71,7 @@ class Session:
         self.tables = [self.system.read_table(p) for p in self.references] \
             if self.references and self.player is not None else []
         if self.tables:
-            self.system.components[self.player].table = self.tables[0]
+            self.system.play_table(self.tables[0])
         self.loop = open_engine(choose("auto")[0], self.system, self.recorded)
         self.used = False
 

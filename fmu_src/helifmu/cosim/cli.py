@@ -121,9 +121,11 @@ def run_loop(argv) -> int:
     master = Master(args.ssp, args.step_size, args.ordering, args.parameter_set, values,
                     args.tolerance, initial_exchange=not args.no_initial_exchange, model_exchange=args.model_exchange,
                     references=args.references, engine=args.engine)
-    if args.engine == "auto" and master.engine_to_run(args.real_time) and master.fallback:
-        print(f"helifmu-loop: the compiled engine cannot run here ({master.fallback}): running on fmpy",
-              file=sys.stderr)
+    if args.engine == "auto":   # said once, before the run: why it is not the compiled engine
+        master.engine_to_run(args.real_time)
+        if master.fallback:
+            print(f"helifmu-loop: the compiled engine cannot run here ({master.fallback}): running on fmpy",
+                  file=sys.stderr)
     with deferred_interrupt():
         result = master.run(args.stop_time, progress=not args.no_progress, sink=sink,
                             output_interval=args.output_interval, real_time=args.real_time)

@@ -101,7 +101,12 @@ class System:
         if self.index("References") is None:
             raise UserError(f"--references: the system has no component References "
                             f"(components: {', '.join(self.description.components)})")
-        self.components[self.index("References")].table = self.read_table(path)
+        self.play_table(self.read_table(path))
+
+    def play_table(self, table: tuple[np.ndarray, np.ndarray], name: str = "References"):
+        """The component *name* plays *table* (:meth:`read_table`) instead of its FMU (in the
+        engines made from now on)."""
+        self.components[self.index(name)].table = table
 
     def parameter_calls(self, values: dict) -> list[tuple[int, int, float]]:
         """``(component index, value reference, value)`` of every parameter and start value
