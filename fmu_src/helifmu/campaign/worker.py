@@ -4,8 +4,8 @@ The arguments are plain data (the SSP's bytes, the settings, the runs' values): 
 cannot be pickled crosses the network. Each worker process extracts the SSP once and keeps
 its FMUs instantiated in a :class:`Session` for every chunk of the same campaign: a run is
 fmi2Reset, the parameters, initialization and the steps, through the master's engine
-(:mod:`helifmu.cosim.engines`: the compiled loop, or fmpy where it cannot be built). A run that fails is a row with
-its status and message: ``discard`` (an FMU refused a step: the run ended there),
+(:mod:`helifmu.cosim.engines`: the compiled loop, or fmpy where it cannot be built). A run
+that fails is a row with its status and message: ``discard`` (an FMU refused a step: the run ended there),
 ``error`` (an FMU refused a call, say a parameter), ``timeout``, or ``exception``.
 """
 from __future__ import annotations
@@ -118,6 +118,7 @@ class Session:
             status, message, done = "error", str(e), -1
         time = start + h * np.arange(done + 1) if done >= 0 else np.zeros(0)
         return status, message, time, rows[:done + 1] if done >= 0 else rows[:0], limits
+
 
 def session(ssp_bytes: bytes, settings: dict) -> Session:
     """This process's Session of the campaign (made at its first chunk)."""

@@ -45,6 +45,8 @@ def ryu_tables() -> str:
         inv.append(pair((1 << (p.bit_length() - 1 + 125)) // p + 1))
     return ("static const uint64_t RYU_POW5_SPLIT[326][2] = {\n" + ",\n".join(split) + "};\n"
             "static const uint64_t RYU_POW5_INV_SPLIT[342][2] = {\n" + ",\n".join(inv) + "};\n")
+
+
 _lib = None
 _error: str | None = None
 
