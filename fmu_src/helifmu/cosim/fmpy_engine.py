@@ -26,6 +26,7 @@ class FmpyEngine(Engine):
         names = system.outputs
         self.record = list(range(len(names))) if record is None else [names.index(n) for n in record]
         self.n_record = len(self.record)
+        self.every = record is None   # every output recorded
         self.read = [[] for _ in self.comps]
         self.spent = [0.0] * len(self.comps)
         self.phase = ["new"] * len(self.comps)   # new, instantiated, initialized: what the cleanup must undo
@@ -127,7 +128,8 @@ class FmpyEngine(Engine):
             except FMICallException as e:
                 raise self._error(e, i, stepping=True) from None
             if rows is not None:
-                rows[k - k0] = self.values()[self.record]
+                values = [v for r in self.read for v in r]
+                rows[k - k0] = values if self.every else [values[j] for j in self.record]
             self.done = k - k0 + 1
             if deadline > 0.0 and (k & 63) == 63 and self.clock() > deadline:
                 raise EngineError(DEADLINE, -1, "the run took longer than its deadline")
