@@ -3,9 +3,11 @@
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "fmu_src"))  # build this checkout's code
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT / "fmu_src"))  # build this checkout's code
 
-from helifmu.fmi.build import main  # noqa: E402
+from helifmu.build.all import main  # noqa: E402
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the defaults: this checkout's models/ folder and the reference CSV kept there
+    sys.exit(main(default_out=ROOT / "models", default_data={"references": ROOT / "models" / "references.csv"}))

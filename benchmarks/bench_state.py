@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
-from helifmu.fmi.catalog import every_fmu, fmu_path  # noqa: E402
+from helifmu.models import every_fmu, fmu_path  # noqa: E402
 
 START = dict(q3=10.0, u4=0.1, u5=-0.05, u6=0.2, f_MR3=80.4)
 

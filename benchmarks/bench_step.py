@@ -21,8 +21,8 @@ from fmpy.fmi2 import FMU2Slave
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
-from helifmu.coefficients import make_rhs  # noqa: E402
-from helifmu.variables import DEFAULTS, INPUTS, STATES  # noqa: E402
+from helifmu.models.helicopter.coefficients import make_rhs  # noqa: E402
+from helifmu.models.helicopter.table import DEFAULTS, INPUTS, STATES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 0.01
@@ -106,7 +106,7 @@ def model_exchange_ns(fmu: Path, n: int = 1_000_000) -> dict:
     import subprocess
     import tempfile
 
-    from helifmu.fmi.build import FMI_HEADERS
+    from helifmu.paths import FMI_HEADERS
 
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}

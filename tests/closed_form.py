@@ -3,8 +3,8 @@ written out by hand: the reference that the generated equations are tested again
 from dataclasses import asdict
 
 from helifmu.codegen import Equations, rhs_function
-from helifmu.coefficients import Coefficients
-from helifmu.variables import INPUTS, STATES
+from helifmu.models.helicopter.coefficients import Coefficients
+from helifmu.models.helicopter.table import INPUTS, STATES
 
 #: (s_i = sin q_i, c_i = cos q_i). q7 is not a state here: by the constraint (15),
 #: q7' = u7 = omega_MR exactly. d_q4 and d_q6 divide by cos q5; callers check the singularity.

@@ -14,7 +14,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackFreeMemoryT
                        fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE)
 from fmpy import calloc, free
 
-from helifmu.fmi.build import build_all
+from helifmu.build.all import build_all
 from helifmu.paths import FMI_HEADERS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -48,7 +48,7 @@ def c_host(tmp_path_factory) -> CHost:
 def built(tmp_path_factory) -> dict[str, Path]:
     """Every FMU of the project, built from this checkout."""
     out = tmp_path_factory.mktemp("models")
-    return {(f"{p.parent.name}/" if p.parent != out else "") + p.stem: p for p in build_all(out)}
+    return {(f"{p.parent.name}/" if p.parent != out else "") + p.stem: p for p in build_all(out, data={"references": REPO / "models" / "references.csv"})}
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from helifmu.variables import CONTROLLER, STATES
+from helifmu.models.controller.table import CONTROLLER
+from helifmu.models.helicopter.table import STATES
 
 COMMANDS = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2")
 LIMITS = {"f_MR3": (0.0, CONTROLLER["f_MR3_max"].start), "t_MR1": CONTROLLER["t_MR_max"].start,

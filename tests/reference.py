@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from helifmu.variables import DEFAULTS
+from helifmu.models.helicopter.table import DEFAULTS
 
 
 def skew(w):
@@ -118,7 +118,7 @@ def write_reference(path, stop_time=5.0, dt=0.01):
     cross-check's experiment) and ``*_ref.md`` (the scenario, in words)."""
     from pathlib import Path
 
-    from helifmu.variables import DEFAULTS, HELICOPTER, INPUTS, STATES
+    from helifmu.models.helicopter.table import DEFAULTS, HELICOPTER, INPUTS, STATES
 
     path = Path(path)
     q0 = [REFERENCE_START[n] for n in STATES[:6]]

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from helifmu.fmi.catalog import every_fmu, fmu_key
+from helifmu.models import every_fmu, fmu_key
 from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated, play_call_table
 
 FMUS = [fmu_key(m, kind) for m, kind in every_fmu()]

@@ -8,7 +8,7 @@ import time
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from helifmu.variables import HELICOPTER, STATES
+from helifmu.models.helicopter.table import HELICOPTER, STATES
 
 ERROR, DISCARD = 3, 2
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from helifmu.runtime.build import COMPILERS, find_compilers, left_out
+from helifmu.build.fmu import COMPILERS, find_compilers, left_out
 
 REPO = Path(__file__).resolve().parents[1]
 FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-windows")}

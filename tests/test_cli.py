@@ -85,7 +85,7 @@ def test_build_names_the_users_references_file_and_line(tmp_path, content, words
     ([*BUILD], ["native", "FMI 3.0", "OUT/fmi3/<model>.fmu", "SSP", "time,q1_ref,q2_ref,q3_ref,q6_ref",
                 "the first at time 0", "default:"]),
     ([LIN], ["C (12 x 12", "current folder", "ss(A, B, C, D", "default: linearization.json"]),
-    ([sys.executable, "-m", "helifmu.fmi.docs"], ["Markdown", "Controller"]),
+    ([sys.executable, "-m", "helifmu.build.docs"], ["Markdown", "Controller"]),
 ])
 def test_help_says_what_each_command_does_and_where_it_writes(cmd, words, tmp_path):
     r = _run([*cmd, "--help"], tmp_path)
@@ -121,9 +121,9 @@ def test_results_go_where_the_user_is_thinned_and_in_either_format(built, tmp_pa
 
 
 def test_docs_prints_the_readme_tables(tmp_path):
-    r = _run([sys.executable, "-m", "helifmu.fmi.docs"], tmp_path)
+    r = _run([sys.executable, "-m", "helifmu.build.docs"], tmp_path)
     assert r.returncode == 0 and r.stdout.startswith("| vr | name |") and "`m_F`" in r.stdout
-    r = _run([sys.executable, "-m", "helifmu.fmi.docs", "Nope"], tmp_path)
+    r = _run([sys.executable, "-m", "helifmu.build.docs", "Nope"], tmp_path)
     assert r.returncode == 2 and "unknown model(s) Nope" in r.stderr
 
 

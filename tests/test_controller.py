@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from helifmu.controller import ControllerError, FlightController
-from helifmu.fmi.build import build_all
-from helifmu.fmi.catalog import every_fmu, fmu_key
-from helifmu.coefficients import make_rhs
-from helifmu.variables import CONTROLLER, DEFAULTS, STATES
+from helifmu.models.controller.controller import ControllerError, FlightController
+from helifmu.build.all import build_all
+from helifmu.models import every_fmu, fmu_key
+from helifmu.models.helicopter.coefficients import make_rhs
+from helifmu.models.controller.table import CONTROLLER
+from helifmu.models.helicopter.table import DEFAULTS, STATES
 
 ERROR = 3
 
@@ -82,7 +83,7 @@ def test_the_reference_shaper_keeps_its_limits_and_never_overshoots(d, direction
     """The shaper alone (the vehicle on its trajectory): the speed never above v_max, the
     acceleration never above a_max (norms), a straight line, no overshoot, and arrival
     within 5 mm by d / v_max + v_max / a_max + 4 s (the linear braking's tail)."""
-    from helifmu.controller import LAW_OUTPUTS
+    from helifmu.models.controller.controller import LAW_OUTPUTS
 
     fc = FlightController()
     v_max, a_max, h = fc.p["v_max"], fc.p["a_max"], 0.01
@@ -233,7 +234,7 @@ def _extreme_inputs(python_fmu, native_fmu, steps):
 
     from conftest import Instance
     from fmpy.fmi1 import FMICallException
-    from helifmu.variables import CONTROLLER
+    from helifmu.models.controller.table import CONTROLLER
 
     inputs = [v.name for v in CONTROLLER if v.causality == "input"]
     outputs = [v.name for v in CONTROLLER if v.causality == "output"]

@@ -12,7 +12,7 @@ import sympy.physics.mechanics as me
 
 from closed_form import closed_form_rhs
 from helifmu.derivation.kane import derive
-from helifmu.coefficients import make_rhs
+from helifmu.models.helicopter.coefficients import make_rhs
 
 t = me.dynamicsymbols._t
 

@@ -16,7 +16,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from conftest import REPO
 from helifmu.paths import FMI_HEADERS
-from helifmu.fmi.catalog import every_fmu, fmu_key
+from helifmu.models import every_fmu, fmu_key
 from helifmu.master import Master
 from reference import REFERENCE_INPUTS, REFERENCE_START
 

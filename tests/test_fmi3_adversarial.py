@@ -15,7 +15,7 @@ from ctypes import byref, c_bool, c_double, c_size_t, c_uint32
 import pytest
 from fmpy import extract
 
-from helifmu.fmi.catalog import every_fmu, fmu_key
+from helifmu.models import every_fmu, fmu_key
 from raw_host import ERROR, OK, WARNING, RawFMU, isolated, play_call_table
 from raw_host3 import RawFMU3
 

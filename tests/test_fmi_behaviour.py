@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from helifmu.variables import STATES
+from helifmu.models.helicopter.table import STATES
 
 FORCED = dict(f_MR3=85.0, t_MR1=0.05, t_MR2=-0.04, t_MR3=0.02, f_TR2=1.5, t_TR2=0.01)
 START = dict(q3=2.0, q4=0.1, q5=-0.1, u4=0.4, u5=-0.3, u6=0.5)

@@ -176,7 +176,7 @@ print("ok", helifmu.__version__)
 def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     """A process that imported a different (broken) helifmu still runs the bundled one,
     and two FMUs built from different code load in one process and each run their own."""
-    from helifmu.runtime import build as build_module
+    from helifmu.build import fmu as build_module
 
     fake = tmp_path / "fake"
     shutil.copytree(build_module.PACKAGE, fake / "helifmu")
@@ -186,10 +186,10 @@ def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     # A second FMU from changed code: its default g is that of the Moon.
     moon = tmp_path / "moon"
     shutil.copytree(build_module.PACKAGE, moon / "helifmu")
-    variables = moon / "helifmu" / "variables.py"
+    variables = moon / "helifmu" / "models" / "helicopter" / "table.py"
     variables.write_text(variables.read_text().replace('"g", "m/s2", 9.81', '"g", "m/s2", 1.62'))
     out = subprocess.run(
-        [sys.executable, "-c", "import sys; from helifmu.runtime import build as r; from helifmu.fmi import build as b; "
+        [sys.executable, "-c", "import sys; from helifmu.build import fmu as r; from helifmu.build import all as b; "
          "from pathlib import Path; r.PACKAGE = Path(sys.argv[1]); "
          "print(b.build_all(Path(sys.argv[2]), [\"Helicopter\"], kinds=(\"python\",))[0])", str(moon / "helifmu"),
          str(tmp_path / "moon_fmu")],
@@ -221,7 +221,7 @@ def test_binaries_export_fmi2_and_link_no_python(helicopter_fmu, tmp_path):
     the process or in the libpython / python3.dll it loads."""
     import zipfile
 
-    from helifmu.runtime.build import python_names
+    from helifmu.build.fmu import python_names
     with zipfile.ZipFile(helicopter_fmu) as z:
         names = set(z.namelist())
         z.extractall(tmp_path)

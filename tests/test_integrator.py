@@ -9,7 +9,7 @@ import pytest
 
 from helifmu.codegen import Equations, rhs_function
 from helifmu.integrator import DormandPrince, IntegrationError, step_function
-from helifmu.coefficients import bound_equations
+from helifmu.models.helicopter.coefficients import bound_equations
 
 # Dormand & Prince (1980), as printed in Hairer, Nørsett & Wanner, Table II.5.2.
 C = [0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1, 1]

@@ -11,9 +11,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from helifmu.coefficients import make_rhs
+from helifmu.models.helicopter.coefficients import make_rhs
 from helifmu.equations import load
-from helifmu.variables import DEFAULTS, INPUTS, PARAMETERS, STATES
+from helifmu.models.helicopter.table import DEFAULTS, INPUTS, PARAMETERS, STATES
 
 N, M = len(STATES), len(INPUTS)
 

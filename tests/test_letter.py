@@ -14,7 +14,7 @@ from ctypes import byref, c_bool, c_char_p, c_double, c_int, c_size_t, c_void_p
 import pytest
 from fmpy import extract
 
-from helifmu.fmi.catalog import every_fmu, fmu_key
+from helifmu.models import every_fmu, fmu_key
 from raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
 from raw_host3 import RawFMU3
 

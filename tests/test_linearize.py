@@ -8,7 +8,7 @@ import pytest
 from scipy.io import loadmat
 
 from helifmu.linearize import linearize, main
-from helifmu.variables import INPUTS, STATES
+from helifmu.models.helicopter.table import INPUTS, STATES
 
 PARAMS = dict(m_F=6.5, I_MR11=0.07, d_O_FO3=-0.03, omega_MR=150.0)
 

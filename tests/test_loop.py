@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from helifmu.master import Master
-from helifmu.variables import CONTROLLER
+from helifmu.models.controller.table import CONTROLLER
 
 STEPS = (5.0, 15.0, 25.0, 35.0, 45.0)          # the step times of models/references.csv
 END = 60.0

@@ -16,7 +16,7 @@ from fmpy.fmi2 import FMU2Model
 
 from reference import REFERENCE_INPUTS, REFERENCE_START
 from conftest import REPO
-from helifmu.variables import DEFAULTS, INPUTS, PARAMETERS
+from helifmu.models.helicopter.table import DEFAULTS, INPUTS, PARAMETERS
 
 INPUT_TYPE = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]
 SCENARIO = np.array([(0.0, *REFERENCE_INPUTS.values()), (5.0, *REFERENCE_INPUTS.values())], dtype=INPUT_TYPE)

@@ -17,7 +17,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 from conftest import Instance
-from helifmu.variables import STATES
+from helifmu.models.helicopter.table import STATES
 
 FMPY = str(Path(sys.executable).with_name("fmpy"))
 START = dict(zip(STATES, [0.1, -0.2, 1.0, 0.1, -0.1, 0.3, 0.2, 0.0, -0.1, 0.3, -0.2, 0.4]))
@@ -28,7 +28,7 @@ def native_fmu(built):
     return built["native/Helicopter"]
 
 
-from helifmu.fmi.catalog import MODELS  # noqa: E402
+from helifmu.models import MODELS  # noqa: E402
 
 NATIVE = tuple(name for name, m in MODELS.items() if "native" in m.kinds)
 
@@ -176,7 +176,7 @@ def test_fmpy_compile_rebuilds_it_from_sources(built, model, start, tmp_path):
 @pytest.fixture(scope="module")
 def native_plant_loop(built, tmp_path_factory):
     """The closed loop with the native Helicopter and the Python Controller and References."""
-    from helifmu.fmi.build import LOOP, loop_parameter_sets
+    from helifmu.build.all import LOOP, loop_parameter_sets
     from helifmu.ssp import write_ssp
 
     fmus = {n: built["native/Helicopter"] if n == "Helicopter" else built[n] for n in LOOP}

@@ -8,7 +8,7 @@ import pytest
 import sympy as sm
 
 from helifmu.derivation.newton_euler import derive
-from helifmu.variables import STATES
+from helifmu.models.helicopter.table import STATES
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from helifmu.variables import HELICOPTER, DEFAULTS, STATES
+from helifmu.models.helicopter.table import HELICOPTER, DEFAULTS, STATES
 from reference import NewtonEuler, angle_difference, rotation_body123
 
 G = DEFAULTS["g"]

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from helifmu.fmi.docs import TABLES, markdown_table
+from helifmu.build.docs import TABLES, markdown_table
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

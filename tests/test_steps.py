@@ -12,8 +12,9 @@ import random
 import pytest
 
 from flight import fly, limits_kept, overshoot, settling_time, tilt, yaw_error
-from helifmu.fmi.build import MISMATCHED
-from helifmu.variables import CONTROLLER, DEFAULTS
+from helifmu.build.all import MISMATCHED
+from helifmu.models.controller.table import CONTROLLER
+from helifmu.models.helicopter.table import DEFAULTS
 
 V_MAX = CONTROLLER["v_max"].start
 TILT_LIMIT = CONTROLLER["tilt_max"].start + math.radians(3.0)

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from helifmu.controller import FLOAT, FlightController, advance_law, law
+from helifmu.models.controller.controller import FLOAT, FlightController, advance_law, law
 from helifmu.codegen import compile_function
 from helifmu.trace import Trace
 

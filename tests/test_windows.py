@@ -17,8 +17,8 @@ from fmpy import extract, read_model_description
 
 from conftest import REPO
 from helifmu.paths import FMI_HEADERS
-from helifmu.fmi.catalog import MODELS, fmu_key
-from helifmu.runtime.build import PLATFORMS
+from helifmu.models import MODELS, fmu_key
+from helifmu.build.fmu import PLATFORMS
 
 WINE = shutil.which("wine64") or ("/usr/lib/wine/wine64" if Path("/usr/lib/wine/wine64").exists() else None)
 MINGW = shutil.which("x86_64-w64-mingw32-gcc")

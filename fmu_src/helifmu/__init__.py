@@ -1,10 +1,10 @@
 """helifmu: the seed paper's small-size helicopter (Kane's method) as FMI 2.0 co-simulation FMUs.
 
-Modules: :mod:`~helifmu.variables` (the variable table), :mod:`~helifmu.coefficients` (the
-coefficients (30) and the parameters' rules, the generated equations bound to parameters),
-:mod:`~helifmu.integrator` (Dormand–Prince 5(4)), :mod:`~helifmu.plant` (the model as a
-plain Python object), :mod:`~helifmu.controller` (the flight controller), :mod:`helifmu.fmi`
-(the FMU descriptors, the Python models' hooks, modelDescription, build) and
-:mod:`helifmu.runtime` (the FMI runtime in C).
+Modules: :mod:`~helifmu.variables` (the variable tables' machinery), :mod:`~helifmu.integrator`
+(Dormand–Prince 5(4)), :mod:`helifmu.models` (one folder per model: the Helicopter with its
+coefficients (30) and plant, the Controller with its flight controller, the References; each
+with its variable table, Python hooks, ``model.h`` writer, C hooks and documentation; and
+the descriptors), :mod:`helifmu.runtime` (the generic FMI runtime in C) and
+:mod:`helifmu.build` (modelDescription, documentation, compilers, packaging, ``build_fmu.py``).
 """
 __version__ = "0.1.0"

@@ -18,9 +18,8 @@ DERIVATIONS = ("kane", "newton_euler")
 DERIVATIONS_BUILT = ("kane", "newton_euler")
 _HERE = Path(__file__).resolve().parent
 _SOURCES = {
-    "kane": ("derivation/kane.py", "derivation/generate.py", "codegen.py", "variables.py"),
-    "newton_euler": ("derivation/kane.py", "derivation/newton_euler.py", "derivation/generate.py",
-                     "codegen.py", "variables.py"),
+    "kane": ("derivation/kane.py", "derivation/generate.py", "codegen.py"),
+    "newton_euler": ("derivation/kane.py", "derivation/newton_euler.py", "derivation/generate.py", "codegen.py"),
 }
 
 

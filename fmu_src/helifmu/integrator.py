@@ -14,7 +14,13 @@ import math
 import re
 
 from .codegen import Equations, compile_namespace
-from .coefficients import MESSAGE_MAX_STEPS, MESSAGE_STEP_FLOOR
+
+# Why a step is discarded: printf formats shared with the C integrator (dopri5.h), so that
+# both kinds of FMU say the same (helifmu.models.helicopter.model_h writes them into model.h).
+#: The step size fell below its floor (the solution is too stiff or not finite).
+MESSAGE_STEP_FLOOR = "the step size fell below its floor (the solution is too stiff or not finite)"
+#: Too many steps: % max_steps.
+MESSAGE_MAX_STEPS = "%d steps did not reach the end of the step"
 
 # Butcher tableau of DOPRI5.
 A21 = 1 / 5

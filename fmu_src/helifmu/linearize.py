@@ -5,7 +5,7 @@ deviations from hover: all states 0 (level, yaw 0, at rest) and f_MR3 = (m_F + m
 A and B are the Jacobians of (14), (34) there, symbolic in the parameters (written to the
 JSON as expressions too) and evaluated for the parameters given; the outputs y are all the
 states (C = I, D = 0), as the Helicopter FMU gives them. The parameters must keep the rules
-the FMU checks (the same table, :meth:`helifmu.coefficients.Coefficients.from_parameters`).
+the FMU checks (the same table, :meth:`helifmu.models.helicopter.coefficients.Coefficients.from_parameters`).
 
     helifmu-linearize [--set NAME VALUE ...] [-o linearization.json] [--mat linearization.mat]
 """
@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from .variables import DEFAULTS, INPUTS, PARAMETERS, STATES
+from .models.helicopter.table import DEFAULTS, INPUTS, PARAMETERS, STATES
 
 
 def symbolic():
@@ -47,7 +47,7 @@ def linearize(**params: float) -> dict:
     """Numbers for the parameters *params* (defaults for the others), with the expressions."""
     import sympy as sm
 
-    from .coefficients import Coefficients
+    from .models.helicopter.coefficients import Coefficients
 
     values = {**DEFAULTS, **params}
     unknown = set(params) - set(PARAMETERS)

@@ -191,9 +191,9 @@ class _TableSlave:
 
 
 def read_table(path: Path, md) -> tuple[np.ndarray, np.ndarray]:
-    """The rows of a references CSV (helifmu.fmi.hooks.read_references: its rules and
+    """The rows of a references CSV (helifmu.models.references.hooks.read_references: its rules and
     messages) as ``(times, rows by the value references of md's outputs)``."""
-    from .fmi.hooks import read_references
+    from .models.references.hooks import read_references
 
     try:
         times, rows = read_references(path)

@@ -11,7 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from helifmu.fmi.build import build_loop_ssp
+from helifmu.build.all import build_loop_ssp
 from helifmu.master import Master
 
 from .tools import BARE_ENV, STATES

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helifmu.fmi.build import build_loop_ssp
+from helifmu.build.all import build_loop_ssp
 from helifmu.master import Master
 
 from .tools import STATES, read_csv, run_tool

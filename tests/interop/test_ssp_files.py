@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from helifmu.fmi.build import build_loop_ssp
+from helifmu.build.all import build_loop_ssp
 from helifmu.master import Master
 
 from .tools import STATES

@@ -31,7 +31,7 @@ from .spec import Spec, read_spec
 def check(spec: Spec) -> dict:
     """The spec against its SSP (parameter set, variables that exist and can be set,
     references files); the settings that the workers get."""
-    from ..fmi.hooks import read_references
+    from ..models.references.hooks import read_references
     from ..master import Master, _Component, whole_steps
 
     master = Master(spec.ssp, spec.step_size, spec.ordering, spec.parameter_set, tolerance=spec.tolerance)

@@ -17,8 +17,9 @@ import sympy.physics.mechanics  # noqa: F401  (sm.physics.mechanics)
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..codegen import Equations
-from ..variables import INPUTS, STATES
-from .kane import PARAMETER_NAMES
+from .kane import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
+
+STATES, INPUTS = STATE_NAMES, INPUT_NAMES
 
 _PRINTER = PythonCodePrinter({"fully_qualified_modules": False, "standard": "python3"})
 

@@ -15,6 +15,8 @@ import sympy.physics.mechanics as me
 PARAMETER_NAMES = ("m_F", "m_MR", "I_F11", "I_F22", "I_F33", "I_MR11",
                    "d_O_FO3", "d_O_MRO3", "d_O_TRO1", "omega_MR", "g")
 INPUT_NAMES = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2")
+#: The twelve integrated states in the order of the state vector x (q7 and u7 follow from (15)).
+STATE_NAMES = ("q1", "q2", "q3", "q4", "q5", "q6", "u1", "u2", "u3", "u4", "u5", "u6")
 
 
 @dataclass

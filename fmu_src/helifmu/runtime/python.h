@@ -1,6 +1,7 @@
 /*
  * The hooks of the Python FMUs for runtime.h: each forwards to the model's Python object, an
- * instance of a class of helifmu.fmi.hooks (PY_CLASS), loaded from the helifmu package in
+ * instance of the class PY_CLASS of the module PY_MODULE of the helifmu package (the model's
+ * hooks, helifmu.models.<model>.hooks), loaded from the helifmu package in
  * the FMU's resources/ under the private module name _helifmu_<PY_TAG>. The object owns two
  * bytearrays, _v and _w (N_VARS and N_INTERNAL doubles): before a hook the runtime copies the
  * instance's v and w into them, after a hook that succeeded it copies them back, so that
@@ -37,11 +38,11 @@ typedef struct {
     PyObject *w;
 } PyModel;
 
-/* load(resources, tag, cls): the model object, from the package bundled in resources/;
+/* load(resources, tag, hooks, cls): the model object, from the package bundled in resources/;
    a package cached from an extraction of this FMU that is gone is loaded again. */
 static const char BOOT[] =
     "import importlib, importlib.util, os, sys\n"
-    "def load(resources, tag, cls):\n"
+    "def load(resources, tag, hooks, cls):\n"
     "    if not os.path.isdir(resources):\n"
     "        raise FileNotFoundError('the resources folder ' + resources + ' does not exist')\n"
     "    name = '_helifmu_' + tag\n"
@@ -63,7 +64,7 @@ static const char BOOT[] =
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
-    "    return getattr(importlib.import_module(name + '.fmi.hooks'), cls)(resources)\n";
+    "    return getattr(importlib.import_module(name + '.' + hooks), cls)(resources)\n";
 
 static PyObject *boot_load;       /* BOOT's load, once per process */
 static char python_error[900];    /* why the interpreter could not be had, if so */
@@ -370,7 +371,7 @@ static void *model_instantiate(const char *resources, char *msg, size_t n)
     gil = PyGILState_Ensure();
     location = PyUnicode_DecodeFSDefault(path);
     if (location) {
-        m->obj = PyObject_CallFunction(boot_load, "Oss", location, PY_TAG, PY_CLASS);
+        m->obj = PyObject_CallFunction(boot_load, "Osss", location, PY_TAG, PY_MODULE, PY_CLASS);
         Py_DecRef(location);
     }
     if (m->obj) {

@@ -17,7 +17,7 @@
  * function's own name for the messages. Statuses are the values both standards share
  * (OK 0, Warning 1, Discard 2, Error 3: RT_OK and so on, as windows.h has ERROR).
  *
- * The model comes from the generated model.h (helifmu.runtime.model_h), written from the
+ * The model comes from the generated model.h (helifmu.models.<model>.model_h), written from the
  * variable table: the tables (START, NAMES, DESCRIPTIONS, CAUSALITY, CALCULATED, TUNABLE),
  * MODEL_IDENTIFIER, MODEL_GUID, N_VARS, N_INTERNAL, the parameters' rules
  * (model_check_parameters), the state's rules (model_check_state), and the hooks of the

@@ -53,10 +53,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .coefficients import Coefficients
-from .codegen import compile_function
-from .trace import Trace
-from .variables import CONTROLLER, CONTROLLER_BOUND, PARAMETERS, STATES
+from ..helicopter.coefficients import Coefficients
+from ...codegen import compile_function
+from ...trace import Trace
+from ..helicopter.table import PARAMETERS, STATES
+from .table import CONTROLLER, CONTROLLER_BOUND
 
 #: Controller parameters that are not vehicle parameters: gains, limits, rotor torque models.
 GAINS = tuple(n for n in CONTROLLER.names("parameter") if n not in PARAMETERS)

@@ -1,6 +1,6 @@
 /*
  * The native Controller's hooks for runtime.h: sampled at the start of each communication step
- * and held over it, as helifmu/fmi/hooks.py. Included by the generated model.h after
+ * and held over it, as helifmu/models/controller/hooks.py. Included by the generated model.h after
  * model_constants and control_law.
  */
 static int native_model; /* the hooks keep nothing outside State */

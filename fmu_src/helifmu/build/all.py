@@ -1,7 +1,7 @@
 """Build every FMU of the project (``python build_fmu.py``; ``--help`` for options).
 
-Each model of :data:`helifmu.fmi.catalog.MODELS` is built in each of its kinds by
-:func:`helifmu.runtime.build.build_fmu`: the Python FMU into ``models/`` (the C runtime
+Each model of :data:`helifmu.models.MODELS` is built in each of its kinds by
+:func:`helifmu.build.fmu.build_fmu`: the Python FMU into ``models/`` (the C runtime
 calling the ``helifmu`` package it bundles, loaded under a private module name made from a
 hash of its files, so that it runs the code it bundles even where another helifmu is
 importable, and FMUs of different builds load side by side), the native twin into
@@ -13,12 +13,12 @@ import argparse
 import tempfile
 from pathlib import Path
 
-
-from .catalog import DEFAULT_DATA, MODELS, REPO, fmu_path
-
+from ..models import MODELS, fmu_path
+from ..models.helicopter.table import DEFAULTS
+from ..models.references.hooks import read_references
 #: The FMI 2.0 and 3.0 headers the runtime is compiled with (those fmpy ships).
 from ..paths import FMI_HEADERS
-DEFAULT_OUT = REPO / "models"
+from .fmu import build_fmu, find_compilers, left_out
 
 
 #: Components of the closed loop in their Gauss–Seidel order (see helifmu.master).
@@ -30,8 +30,6 @@ MISMATCHED = ("m_F", "m_MR", "I_F11", "I_F22", "I_F33", "I_MR11")
 def loop_parameter_sets() -> dict[str, dict[str, float]]:
     """``nominal`` (the defaults), ``plant_heavy`` and ``plant_light`` (the Helicopter's masses
     and inertias 20% above and below what the Controller assumes)."""
-    from ..variables import DEFAULTS
-
     sets = {"nominal": {f"Helicopter.{n}": DEFAULTS[n] for n in MISMATCHED}}
     for name, k in (("plant_heavy", 1.2), ("plant_light", 0.8)):
         sets[name] = {f"Helicopter.{n}": DEFAULTS[n] * k for n in MISMATCHED}
@@ -54,17 +52,16 @@ def build_loop_ssp(fmu_dir: Path, plant: str = "Helicopter", parameter_set: str 
                      default_set=parameter_set, stop_time=60.0, step_size=0.01)
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python", "native", "fmi3"),
+def build_all(out_dir: Path, names=None, data=None, kinds=("python", "native", "fmi3"),
               parameter_set: str = "nominal") -> list[Path]:
     """Build the FMUs of the models *names* (default: all) in *kinds* into *out_dir*, and the
-    loops' SSPs whose FMUs are all there, binding *parameter_set*."""
+    loops' SSPs whose FMUs are all there, binding *parameter_set*; *data* holds the data
+    files the models bundle by option (``{"references": path of the reference CSV}``; needed
+    when References is built)."""
     from ..equations import DERIVATIONS_BUILT, load
-    from ..runtime.build import build_fmu, find_compilers
-
-    from .hooks import read_references
 
     names = list(MODELS) if not names else list(names)
-    data = {**DEFAULT_DATA, **(data or {})}
+    data = dict(data or {})
     if "References" in names:
         read_references(data["references"])   # errors name the user's file, before any build
     for derivation in DERIVATIONS_BUILT:  # generated (or taken from the cache) before bundling
@@ -85,7 +82,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, names=None, data=None, kinds=("python
     return built
 
 
-def _main(argv) -> int:
+def _main(argv, default_out: Path, default_data: dict) -> int:
     from ..cli import HelpFormatter
     from ..errors import UserError
 
@@ -96,10 +93,10 @@ def _main(argv) -> int:
                     "and FMI 3.0 (OUT/fmi3/<model>.fmu); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
                     "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp); and the "
                     "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop.")
-    parser.add_argument("-o", "--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    parser.add_argument("-o", "--out", type=Path, default=default_out, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")
-    parser.add_argument("--references", type=Path, default=DEFAULT_DATA["references"],
+    parser.add_argument("--references", type=Path, default=default_data["references"],
                         help="reference CSV for References.fmu: a header time,q1_ref,q2_ref,q3_ref,q6_ref, then "
                              "rows of numbers, the first at time 0, the times increasing; each row holds "
                              "from its time on (lines starting with # are comments)")
@@ -118,8 +115,6 @@ def _main(argv) -> int:
         return 0
     if not args.references.is_file():
         raise UserError(f"--references {args.references}: no such file")
-    from ..runtime.build import find_compilers, left_out
-
     for line in left_out(find_compilers()):
         print(f"build_fmu.py: {line}")
     try:
@@ -133,6 +128,10 @@ def _main(argv) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def main(argv=None, default_out: Path = Path("models"), default_data: dict | None = None) -> int:
+    """The command ``build_fmu.py``: *default_out* is ``--out``'s default, *default_data* the
+    data files' (``{"references": ...}``, default *default_out*/references.csv)."""
     from ..cli import run
-    return run("build_fmu.py", _main, argv)
+
+    default_data = default_data or {"references": Path(default_out) / "references.csv"}
+    return run("build_fmu.py", lambda a: _main(a, Path(default_out), default_data), argv)

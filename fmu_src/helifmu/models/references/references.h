@@ -1,7 +1,7 @@
 /*
  * The native References' hooks for runtime.h: the compiled-in rows, piecewise constant: at time
  * t the last row whose time is at or before t (within 1e-9 s relative), the first row
- * before it; as helifmu/fmi/hooks.py. w[0] is the time shown.
+ * before it; as helifmu/models/references/hooks.py. w[0] is the time shown.
  */
 #define N_INTERNAL 1
 

@@ -1,25 +1,37 @@
 """The FMUs of the project, one descriptor each: what every build, test and CI step loops over.
 
-A :class:`Model` names the model's variable table, its Python hooks (the Python FMU) and, if
-it has a native twin, the hand-written C hooks; its ``model.h`` comes from
-:mod:`helifmu.runtime.model_h`. Each model is built in the kinds :attr:`Model.kinds`:
-``python`` (``models/<name>.fmu``: the runtime in C calling the bundled Python code, FMI 2.0),
-``native`` (``models/native/<name>.fmu``: C only, FMI 2.0) and ``fmi3``
-(``models/fmi3/<name>.fmu``: the native model's C as an FMI 3.0 FMU).
+One folder per model (``helicopter/``, ``controller/``, ``references/``), each with its
+variable table, its Python hooks (the Python FMU), its ``model.h`` writer, its hand-written
+C hooks (the native twin) and its documentation sections. A :class:`Model` holds them as
+objects; each is built in the kinds :attr:`Model.kinds`: ``python`` (``models/<name>.fmu``:
+the runtime in C calling the bundled Python code, FMI 2.0), ``native``
+(``models/native/<name>.fmu``: C only, FMI 2.0) and ``fmi3`` (``models/fmi3/<name>.fmu``:
+the native model's C as an FMI 3.0 FMU).
+
+Standard library only: the Python FMUs import this package to reach their hooks.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
-from ..variables import CONTROLLER, HELICOPTER, HELICOPTER_ME, REFERENCES, Table
+from ..variables import Table
+from .controller import docs as controller_docs, model_h as controller_h
+from .controller.hooks import ControllerHooks
+from .controller.table import CONTROLLER
+from .helicopter import docs as helicopter_docs, model_h as helicopter_h
+from .helicopter.hooks import HelicopterHooks, HelicopterNEHooks
+from .helicopter.table import HELICOPTER, HELICOPTER_ME
+from .hooks import Hooks
+from .references import docs as references_docs, model_h as references_h
+from .references.hooks import REFERENCE_FILE, ReferencesHooks
+from .references.table import REFERENCES
 
-REPO = Path(__file__).resolve().parents[3]
+HERE = Path(__file__).resolve().parent
 #: The FMI version of each kind, and the folder of ``models/`` it is built into.
 FMI_VERSION = {"python": 2, "native": 2, "fmi3": 3}
 FOLDER = {"python": "", "native": "native", "fmi3": "fmi3"}
-#: Data files bundled by default (``build_fmu.py --references`` overrides them).
-DEFAULT_DATA = {"references": REPO / "models" / "references.csv"}
 
 
 @dataclass(frozen=True)
@@ -31,21 +43,23 @@ class Model:
     name : str
         The modelIdentifier (and the FMU's file name).
     table : Table
-        Its variables (:mod:`helifmu.variables`).
+        Its variables (``models/<model>/table.py``).
     description : str
         One sentence: the FMU's description.
-    hooks : str
-        The class of :mod:`helifmu.fmi.hooks` that the Python FMU runs.
-    header : str
-        The function of :mod:`helifmu.runtime.model_h` that writes its ``model.h``.
-    native : tuple of str
-        The hand-written C hooks of the native twin (``runtime/``); empty: no native twin.
+    hooks : type
+        The :class:`helifmu.models.hooks.Hooks` class that the Python FMU runs.
+    header : callable
+        Writes its ``model.h``: ``header(kind, identifier, guid, tolerance, table=, data=,
+        python=, **options)`` (*kind* ``native`` or ``python``).
+    native : tuple of Path
+        The hand-written C hooks of the native twin, the one ``model.h`` includes first;
+        empty: no native twin.
     data : tuple of (str, str)
         ``(option, file name in resources/)`` of the data files it bundles.
     options : dict
         Keyword arguments of *header* (the derivation of the Helicopter, say).
-    documentation : str
-        The function of :mod:`helifmu.fmi.docs` that gives its documentation's sections.
+    documentation : callable
+        Gives its documentation's sections, ``(title, HTML)`` pairs.
     native_table : Table, optional
         The native twin's variables if it has more (the Helicopter's Model Exchange
         derivatives, appended); it is Model Exchange too when some have a ``derivative``.
@@ -54,13 +68,13 @@ class Model:
     name: str
     table: Table
     description: str
-    hooks: str
-    header: str
-    native: tuple[str, ...] = ()
+    hooks: type[Hooks]
+    header: Callable[..., str]
+    documentation: Callable[[], tuple]
+    native: tuple[Path, ...] = ()
     data: tuple[tuple[str, str], ...] = ()
     options: dict = field(default_factory=dict)
     native_table: Table | None = None
-    documentation: str = ""
 
     def table_of(self, kind: str) -> Table:
         """The variables of the FMU of *kind* (the native ones in the FMI 3.0 kind too)."""
@@ -74,30 +88,26 @@ class Model:
     def kinds(self) -> tuple[str, ...]:
         return ("python", "native", "fmi3") if self.native else ("python",)
 
-    def hooks_class(self):
-        from . import hooks
-        return getattr(hooks, self.hooks)
-
 
 MODELS = {m.name: m for m in (
     Model("Helicopter", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and constant-speed "
           "main rotor, Kane's method, eqs. (14) and (34)",
-          "HelicopterHooks", "helicopter", ("helicopter.h", "dopri5.h"), options={"derivation": "kane"},
-          native_table=HELICOPTER_ME, documentation="helicopter_sections"),
+          HelicopterHooks, helicopter_h.model_h, helicopter_docs.sections,
+          (HERE / "helicopter" / "helicopter.h", HERE / "helicopter" / "dopri5.h"), options={"derivation": "kane"},
+          native_table=HELICOPTER_ME),
     Model("HelicopterNE", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
           "by Newton-Euler (the paper's comparison, section 3.4)",
-          "HelicopterNEHooks", "helicopter", options={"derivation": "newton_euler"},
-          documentation="helicopter_sections"),
+          HelicopterNEHooks, helicopter_h.model_h, helicopter_docs.sections, options={"derivation": "newton_euler"}),
     Model("Controller", CONTROLLER,
           "Nonlinear flight controller for the Helicopter FMU: position loops with integral action, "
           "attitude loop inverting eq. (34) with the rotor's gyroscopic terms, yaw through the tail rotor",
-          "ControllerHooks", "controller", ("controller.h",), documentation="controller_sections"),
+          ControllerHooks, controller_h.model_h, controller_docs.sections, (HERE / "controller" / "controller.h",)),
     Model("References", REFERENCES,
           "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
-          "ReferencesHooks", "references", ("references.h",), data=(("references", "references.csv"),),
-          documentation="references_sections"),
+          ReferencesHooks, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h",),
+          data=(("references", REFERENCE_FILE),)),
 )}
 
 

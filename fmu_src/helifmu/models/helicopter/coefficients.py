@@ -12,22 +12,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .codegen import Equations, rhs_function
-from .equations import load
-from .variables import DEFAULTS, HELICOPTER, PARAMETERS
+from ...codegen import Equations, rhs_function
+from ...equations import load
+from .table import DEFAULTS, HELICOPTER, PARAMETERS
 
 #: |cos q5| below this bound is treated as the body-123 singularity (pitch = +-90 deg).
 SINGULARITY_COS = 1e-6
 
 # Why a step is discarded: printf formats shared by the Python and the C integrator, so
-# that both kinds of FMU say the same (helifmu.runtime.model_h writes them into model.h).
+# that both kinds of FMU say the same (helifmu.models.helicopter.model_h writes them into
+# model.h; the integrator's own, MESSAGE_STEP_FLOOR and MESSAGE_MAX_STEPS, are in
+# helifmu.integrator).
 #: The pitch reached the singularity: % (q5, SINGULARITY_COS).
 MESSAGE_SINGULARITY = ("pitch q5 = %.9g rad reached the body-123 singularity (|cos q5| < %g): "
                        "the kinematic equations (14) divide by cos q5")
-#: The step size fell below its floor (the solution is too stiff or not finite).
-MESSAGE_STEP_FLOOR = "the step size fell below its floor (the solution is too stiff or not finite)"
-#: Too many steps: % max_steps.
-MESSAGE_MAX_STEPS = "%d steps did not reach the end of the step"
 #: A state at the singularity: % (repr of q5, SINGULARITY_COS).
 MESSAGE_AT_SINGULARITY = "q5 = %s rad is at the body-123 singularity (|cos q5| < %g)"
 

@@ -3,7 +3,7 @@ time by :class:`helifmu.integrator.DormandPrince`, with inputs held over each st
 
 This is what the FMU's slave runs, and what tests and tools call without FMI::
 
-    >>> from helifmu.plant import HelicopterModel
+    >>> from helifmu.models.helicopter.plant import HelicopterModel
     >>> heli = HelicopterModel(tolerance=1e-8)
     >>> heli.set(q3=10.0)
     >>> for _ in range(100):
@@ -16,10 +16,10 @@ from __future__ import annotations
 import functools
 import math
 
-from .codegen import rhs_function
-from .integrator import DormandPrince, IntegrationError, step_function
+from ...codegen import rhs_function
+from ...integrator import DormandPrince, IntegrationError, step_function
 from .coefficients import MESSAGE_AT_SINGULARITY, MESSAGE_SINGULARITY, SINGULARITY_COS, Coefficients, bound_equations
-from .variables import DEFAULTS, PARAMETERS, STATES
+from .table import DEFAULTS, PARAMETERS, STATES
 
 _Q5 = STATES.index("q5")
 

@@ -1,4 +1,4 @@
-"""Build one FMU of a :class:`helifmu.fmi.catalog.Model` in one kind (build time only).
+"""Build one FMU of a :class:`helifmu.models.Model` in one kind (build time only).
 
 Every kind is the runtime (``runtime.h``) under its FMI layer (``fmi2.c`` or ``fmi3.c``) with
 the model's generated ``model.h``: the native kinds with its hand-written C hooks, the Python
@@ -17,11 +17,14 @@ import sys
 import zipfile
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-PACKAGE = HERE.parent
+from ..models import FMI_VERSION
+from ..paths import PACKAGE, RUNTIME
+from .description import DEFAULT_EXPERIMENT, build_description, content_guid, model_description
+from .docs import index_html
+
 #: The C of every FMU by FMI version (the first file is the one to compile), and what the
 #: Python kind adds.
-RUNTIME = {2: ("fmi2.c", "runtime.h", "model_exchange.h"), 3: ("fmi3.c", "runtime.h", "model_exchange.h")}
+C_RUNTIME = {2: ("fmi2.c", "runtime.h", "model_exchange.h"), 3: ("fmi3.c", "runtime.h", "model_exchange.h")}
 #: The platform folders of binaries/ by FMI version: (64-bit Linux, 64-bit Windows).
 PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")
@@ -31,7 +34,7 @@ _PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
 
 def python_names() -> list[str]:
     """The functions of CPython's stable ABI that ``pyapi.h`` looks up."""
-    return re.findall(r"^\s*F\([^,]+, (\w+), ", (HERE / "pyapi.h").read_text(), re.M)
+    return re.findall(r"^\s*F\([^,]+, (\w+), ", (RUNTIME / "pyapi.h").read_text(), re.M)
 
 
 def python_library() -> str:
@@ -87,7 +90,7 @@ def derivative_dependencies(table) -> dict[str, list[str]]:
     import importlib
 
     from ..equations import load
-    from ..variables import INPUTS, STATES
+    from ..models.helicopter.table import INPUTS, STATES
 
     load("kane")
     pattern = importlib.import_module(f"{PACKAGE.name}.generated.kane").JACOBIAN_PATTERN
@@ -97,22 +100,13 @@ def derivative_dependencies(table) -> dict[str, list[str]]:
 
 
 def _header(model, kind: str, guid: str, data: dict) -> str:
-    from ..fmi.description import DEFAULT_EXPERIMENT
-    from ..fmi.hooks import read_references
-    from . import model_h
-
     tolerance = DEFAULT_EXPERIMENT[3]
-    table = model.table_of(kind)
     kind = "python" if kind == "python" else "native"   # the hooks: the FMI version does not matter
-    python = (model.hooks, source_tag(), model.hooks_class().n_internal, python_library()) if kind == "python" else None
-    make = getattr(model_h, model.header)
-    if model.header == "helicopter":
-        return make(kind, model.name, guid, tolerance, python=python, table=table, **model.options)
-    if model.header == "references":
-        csv = Path(data["references"])
-        times, rows = read_references(csv) if kind == "native" else ((), ())
-        return make(kind, model.name, guid, tolerance, times, rows, csv.name, python=python)
-    return make(kind, model.name, guid, tolerance, python=python, **model.options)
+    hooks = model.hooks
+    python = ((hooks.__module__.split(".", 1)[1], hooks.__name__, source_tag(), hooks.n_internal, python_library())
+              if kind == "python" else None)
+    return model.header(kind, model.name, guid, tolerance, table=model.table_of(kind), data=data, python=python,
+                        **model.options)
 
 
 def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: Path, compilers: dict,
@@ -120,7 +114,7 @@ def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: P
     """``{archive path: file}`` of the binaries of *name* compiled from *src* (FMI *version*)."""
     binaries = {}
     linux, windows = PLATFORMS[version]
-    common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / RUNTIME[version][0])]
+    common = [*FLAGS, f"-I{fmi_headers}", f"-I{src}", str(src / C_RUNTIME[version][0])]
     # a Python FMU links no Python: python.h finds CPython's functions at run time
     if compilers.get("linux64"):
         out = work / f"{name}.so"
@@ -135,39 +129,36 @@ def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: P
 
 
 def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compilers: dict, data: dict) -> Path:
-    """Write the FMU of *model* (:class:`helifmu.fmi.catalog.Model`) in *kind* to *out*."""
-    from ..fmi.catalog import FMI_VERSION
-    from ..fmi.description import build_description, content_guid, model_description
-    from ..fmi.docs import index_html
-
+    """Write the FMU of *model* (:class:`helifmu.models.Model`) in *kind* to *out*."""
     version = FMI_VERSION[kind]
     stage = work / f"{model.name}_{kind}"
     src = stage / "sources"
     src.mkdir(parents=True)
-    c_files = (*RUNTIME[version], *(PYTHON_RUNTIME if kind == "python" else model.native))
+    c_files = (*(RUNTIME / f for f in (*C_RUNTIME[version], *(PYTHON_RUNTIME if kind == "python" else ()))),
+               *(model.native if kind != "python" else ()))
     for f in c_files:
-        shutil.copy(HERE / f, src / f)
+        shutil.copy(f, src / f.name)
     resources = {}
     if kind == "python":
         root = stage / "resources"
         shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
         for option, file_name in model.data:
             shutil.copy(data[option], root / file_name)
-        model.hooks_class()(str(root))  # a bad data file fails the build, not the FMU
+        model.hooks(str(root))  # a bad data file fails the build, not the FMU
         resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
     generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
     description = model.description + ("" if kind == "python" else " (native C99)")
     table = model.table_of(kind)
     me = derivative_dependencies(table) if model.model_exchange(kind) else None
     # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
-    sources = RUNTIME[version][:1]
+    sources = C_RUNTIME[version][:1]
 
     def xml_with(guid):
         return model_description(model.name, table, description, guid, generator, sources, me, version)
 
     parts = [xml_with(_PLACEHOLDER_GUID),
              _header(model, kind, _PLACEHOLDER_GUID, data).encode(),
-             *((HERE / f).read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
+             *(f.read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
     guid = content_guid(*parts)
     (src / "model.h").write_text(_header(model, kind, guid, data))
     xml = xml_with(guid)
@@ -184,6 +175,6 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
             z.write(f, f"sources/{f.name}")
         for arc, path in resources.items():
             z.write(path, arc)
-        z.writestr("documentation/index.html", index_html(model.name, description, table, kind=kind))
+        z.writestr("documentation/index.html", index_html(model.name, description, table, model.documentation(), kind=kind))
     tmp.replace(out)
     return out

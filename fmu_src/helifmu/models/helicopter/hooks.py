@@ -1,0 +1,77 @@
+"""The Python hooks of the Helicopter and HelicopterNE FMUs (:class:`helifmu.models.hooks.Hooks`).
+
+Standard library only: this module runs inside the FMU.
+"""
+from __future__ import annotations
+
+from ...integrator import IntegrationError
+from ..hooks import Hooks, pack
+from .coefficients import ParameterError
+from .plant import HelicopterModel
+from .table import HELICOPTER, PARAMETERS, STATES
+
+
+class HelicopterHooks(Hooks):
+    """The seed paper's helicopter (:class:`helifmu.plant.HelicopterModel`); ``w[0]`` is the
+    step size the integrator proposes next (0 before the first step)."""
+
+    table = HELICOPTER
+    n_internal = 1
+    #: Which generated equations of motion the FMU runs (helifmu.equations).
+    derivation = "kane"
+
+    _PARAMS = HELICOPTER.span(PARAMETERS)
+    _IN = HELICOPTER.span(HELICOPTER.names("input"))
+    _Q_PACK, _Q_OFF, _Q = pack(HELICOPTER, STATES[:6])
+    _U_PACK, _U_OFF, _U = pack(HELICOPTER, STATES[6:])
+    _Q7, _U7, _OMEGA = HELICOPTER.vr("q7"), HELICOPTER.vr("u7"), HELICOPTER.vr("omega_MR")
+
+    def __init__(self, resources):
+        super().__init__(resources)
+        self.model: HelicopterModel | None = None
+        self._key = None
+
+    def update_calculated(self):
+        self.v[self._U7] = self.v[self._OMEGA]   # u7 = omega_MR, the motion constraint (15)
+        return ""
+
+    def _bind(self, tolerance):
+        """The model for the parameters in v (built again only when they changed)."""
+        key = (tuple(self.v[self._PARAMS]), tolerance)
+        if key != self._key:
+            try:
+                self.model = HelicopterModel(tolerance, self.derivation,
+                                             **dict(zip(PARAMETERS, key[0])))
+            except ParameterError as e:
+                return str(e)
+            self._key = key
+        return ""
+
+    def initialize(self, tolerance):
+        self.w[0] = 0.0
+        return self._bind(tolerance)
+
+    def restored(self, stepping, tolerance):
+        return self._bind(tolerance) if stepping else ""
+
+    def do_step(self, t, h, tolerance):
+        v, model = self.v, self.model
+        h_next = self.w[0]
+        model.integrator.h = h_next if h_next > 0.0 else None
+        model.x = v[self._Q].tolist() + v[self._U].tolist()
+        try:
+            model.advance(h, v[self._IN].tolist(), t)
+        except IntegrationError as e:  # SingularityError included
+            return str(e)
+        x = model.x
+        self._Q_PACK.pack_into(self._v, self._Q_OFF, *x[:6])
+        self._U_PACK.pack_into(self._v, self._U_OFF, *x[6:])
+        v[self._Q7] = v[self._Q7] + v[self._OMEGA] * h     # q7' = omega_MR, as the native FMU
+        self.w[0] = model.integrator.h
+        return ""
+
+
+class HelicopterNEHooks(HelicopterHooks):
+    """The same helicopter with the equations derived by Newton–Euler (same interface)."""
+
+    derivation = "newton_euler"

@@ -1,0 +1,73 @@
+"""The models of the Python FMUs, as the hooks the FMI runtime calls (``runtime/python.h``).
+
+The runtime (``runtime/runtime.h``, the same for the native FMUs) does the FMI part: the state
+machine, the checks of every value, the parameters' rules, FMU states. It keeps the values
+``v`` (by value reference) and the model's own numbers ``w``; before each hook it copies them
+into :attr:`Hooks.v` and :attr:`Hooks.w`, and after a hook that returned ``""`` it copies them
+back. A hook returns ``""`` when done, else a message: the call is refused (fmi2Error), for
+:meth:`Hooks.do_step` the step is discarded (fmi2Discard); in both cases nothing changes. An
+exception is a bug: the runtime reports it as an internal error (fmi2Error) and goes on.
+
+Both sample their inputs at the start of each communication step and hold their outputs
+over it (``dependencies=""``): after ``doStep(t, h)`` the Controller outputs the commands
+computed from its inputs at t, for the Helicopter's step from t to t + h; the References
+output the values at t + h.
+
+Standard library only: this module runs inside the FMU.
+"""
+from __future__ import annotations
+
+import struct
+
+from ..variables import Table
+
+
+class Hooks:
+    """Base of the models: :attr:`v` and :attr:`w` over the bytearrays the runtime fills.
+
+    Parameters
+    ----------
+    resources : str
+        The FMU's resources folder (the decoded fmuResourceLocation).
+    """
+
+    table: Table
+    #: Length of w, the model's own numbers in the FMU state.
+    n_internal = 1
+
+    def __init__(self, resources: str):
+        self.resources = resources
+        self._v = bytearray(8 * len(self.table))
+        self._w = bytearray(8 * self.n_internal)
+        self.v = memoryview(self._v).cast("d")
+        self.w = memoryview(self._w).cast("d")
+
+    def update_calculated(self) -> str:
+        """Calculated variables from the parameters (before initialization)."""
+        return ""
+
+    def started(self, start_time: float) -> str:
+        """fmi2SetupExperiment gave the start time."""
+        return ""
+
+    def initialize(self, tolerance: float) -> str:
+        """fmi2ExitInitializationMode: the parameters passed their rules."""
+        return ""
+
+    def tuned(self) -> str:
+        """Tunable parameters changed after initialization (their rules checked)."""
+        return ""
+
+    def restored(self, stepping: int, tolerance: float) -> str:
+        """fmi2SetFMUstate put in v and w; *stepping*: the state is past initialization."""
+        return ""
+
+    def do_step(self, t: float, h: float, tolerance: float) -> str:
+        """Advance from t to t + h."""
+        return ""
+
+
+def pack(table: Table, names):
+    """A Struct writing the doubles of *names* (contiguous in *table*) at their offset."""
+    span = table.span(names)
+    return struct.Struct(f"{span.stop - span.start}d"), 8 * span.start, span
