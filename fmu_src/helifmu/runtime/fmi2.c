@@ -38,12 +38,24 @@ static void host_log(const Host *cb, const char *name, int status, const char *t
 #define TOKEN_WORD "GUID"
 #define F_ENTER_EVENT "fmi2EnterEventMode"
 #define F_COMPLETED "fmi2CompletedIntegratorStep"
-/* section 3.2.3: fmi2EnterEventMode in Event Mode too */
-#define MASK_ENTER_EVENT (EVENT_MODE | CONTINUOUS_TIME_MODE)
 /* As the Reference-FMUs: loggingOn = fmi2False turns off only the debug messages (status OK;
    which categories it sets is the FMU's choice, section 2.1.5): the categories of Warning,
    Discard, Error and Fatal stay on until fmi2SetDebugLogging turns them off. */
 #define LOG_INITIAL(on) ((on) ? LOG_ALL : LOG_ALL & ~LOG_BIT(RT_OK))
+
+/* ---- the phases each function is allowed in (sections 3.2.3 and 4.2.4) ---------------- */
+/* those that runtime.h and model_exchange.h take from the layer */
+#define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | EVENT_MODE | CONTINUOUS_TIME_MODE)
+#define MASK_DERIVATIVES (EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+/* section 3.2.3: fmi2EnterEventMode in Event Mode too */
+#define MASK_ENTER_EVENT (EVENT_MODE | CONTINUOUS_TIME_MODE)
+/* this file's own */
+#define MASK_STATUS (STEP_COMPLETE | STEP_FAILED | TERMINATED)
+#define MASK_NEW_DISCRETE_STATES EVENT_MODE
+#define MASK_COMPLETED_STEP CONTINUOUS_TIME_MODE
+#define MASK_NOMINALS (INSTANTIATED | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define MASK_PARTIALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
 
 #include "runtime.h"
 
@@ -61,8 +73,6 @@ static const char *phase_name(int phase)
     default: return "(no phase)";
     }
 }
-
-#define MASK_STATUS (STEP_COMPLETE | STEP_FAILED | TERMINATED)
 
 /* ---- instances ------------------------------------------------------------------------ */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -256,8 +266,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real dx[], size_t nx)
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx)
 {
-    return (fmi2Status)get_nominals(comp, "fmi2GetNominalsOfContinuousStates", x_nominal, nx,
-                                    INSTANTIATED | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED);
+    return (fmi2Status)get_nominals(comp, "fmi2GetNominalsOfContinuousStates", x_nominal, nx, MASK_NOMINALS);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real indicators[], size_t ni)
@@ -271,7 +280,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp) { return (fmi2Status)enter_eve
 /* No discrete states, no events: every flag false. */
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 {
-    Status status = phase_allows(comp, "fmi2NewDiscreteStates", EVENT_MODE);
+    Status status = phase_allows(comp, "fmi2NewDiscreteStates", MASK_NEW_DISCRETE_STATES);
     if (status != RT_OK)
         return (fmi2Status)status;
     if (!info)
@@ -294,7 +303,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_prior,
                                        fmi2Boolean *terminate_simulation)
 {
     int enter = 0, end = 0;
-    Status status = phase_allows(comp, "fmi2CompletedIntegratorStep", CONTINUOUS_TIME_MODE);
+    Status status = phase_allows(comp, "fmi2CompletedIntegratorStep", MASK_COMPLETED_STEP);
     (void)no_prior;
     if (status != RT_OK)
         return (fmi2Status)status;
@@ -310,9 +319,8 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean no_prior,
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[])
 {
-    return (fmi2Status)partial_derivatives(comp, "fmi2GetDirectionalDerivative",
-                                           INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED, 0, u, nu,
-                                           z, nz, dz, du);
+    return (fmi2Status)partial_derivatives(comp, "fmi2GetDirectionalDerivative", MASK_PARTIALS, 0, u, nu, z, nz, dz,
+                                           du);
 }
 #else
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference u[], size_t nu,

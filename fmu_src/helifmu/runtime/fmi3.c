@@ -44,16 +44,26 @@ static void host_log(const Host *host, const char *name, int status, const char 
 #define TIME_VR N_VARS
 #define F_ENTER_EVENT "fmi3EnterEventMode"
 #define F_COMPLETED "fmi3CompletedIntegratorStep"
-/* section 3.2.1: fmi3EnterEventMode only from Continuous-Time Mode (and Step Mode with
-   eventModeUsed, which needs hasEventMode) */
-#define MASK_ENTER_EVENT CONTINUOUS_TIME_MODE
 /* section 2.3.1: loggingOn = fmi3False: no logMessage call at all; fmi3True: every category */
 #define LOG_INITIAL(on) ((on) ? LOG_ALL : 0u)
-/* FMI 3.0: values can be read when instantiated (the start values); StepMode after
+
+/* ---- the states each function is allowed in (sections 2.3, 3.2 and 4.2) --------------- */
+/* those that runtime.h and model_exchange.h take from the layer */
+/* values can be read when instantiated (the start values); StepMode after
    terminateSimulation is StepMode to the standard: inputs can be set */
 #define MASK_GET ANY_PHASE
 #define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | STEP_FAILED | EVENT_MODE | CONTINUOUS_TIME_MODE)
 #define MASK_DERIVATIVES (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+/* section 3.2.1: fmi3EnterEventMode only from Continuous-Time Mode (and Step Mode with
+   eventModeUsed, which needs hasEventMode) */
+#define MASK_ENTER_EVENT CONTINUOUS_TIME_MODE
+/* this file's own */
+#define MASK_PARTIALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define MASK_UPDATE_DISCRETE_STATES EVENT_MODE
+#define MASK_COMPLETED_STEP CONTINUOUS_TIME_MODE
+#define MASK_NOMINALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define MASK_NUMBER_OF ANY_PHASE /* fmi3GetNumberOfEventIndicators, fmi3GetNumberOfContinuousStates */
+#define MASK_DO_STEP STEP_COMPLETE
 
 #include "runtime.h"
 
@@ -275,8 +285,6 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 }
 
 /* ---- partial derivatives (Model Exchange) ---------------------------------------------- */
-#define MASK_PARTIALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
-
 /* The seed has one value per known (directional) or unknown (adjoint), the sensitivity one
    per unknown (directional) or known (adjoint). */
 static Status partials(fmi3Instance instance, const char *function, int adjoint, const fmi3ValueReference unknowns[],
@@ -391,7 +399,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime)
 {
-    Status status = phase_allows(instance, "fmi3UpdateDiscreteStates", EVENT_MODE);
+    Status status = phase_allows(instance, "fmi3UpdateDiscreteStates", MASK_UPDATE_DISCRETE_STATES);
     if (status != RT_OK)
         return S(status);
     if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
@@ -412,7 +420,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
 {
     int enter = 0, end = 0;
-    Status status = phase_allows(instance, "fmi3CompletedIntegratorStep", CONTINUOUS_TIME_MODE);
+    Status status = phase_allows(instance, "fmi3CompletedIntegratorStep", MASK_COMPLETED_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (status != RT_OK)
         return S(status);
@@ -452,8 +460,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuous
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
 {
-    return S(get_nominals(instance, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates,
-                          INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED));
+    return S(get_nominals(instance, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates, MASK_NOMINALS));
 }
 
 #define N_CONTINUOUS_STATES N_STATES
@@ -521,7 +528,7 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfEventIndicators", ANY_PHASE);
+    Status status = phase_allows(instance, "fmi3GetNumberOfEventIndicators", MASK_NUMBER_OF);
     if (status == RT_OK && !nEventIndicators)
         return S(refuse(instance, "fmi3GetNumberOfEventIndicators: argument nEventIndicators must not be NULL"));
     if (status == RT_OK)
@@ -531,7 +538,7 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventI
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfContinuousStates", ANY_PHASE);
+    Status status = phase_allows(instance, "fmi3GetNumberOfContinuousStates", MASK_NUMBER_OF);
     if (status == RT_OK && !nContinuousStates)
         return S(refuse(instance, "fmi3GetNumberOfContinuousStates: argument nContinuousStates must not be NULL"));
     if (status == RT_OK)
@@ -555,7 +562,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     Instance *c = (Instance *)instance;
-    Status status = phase_allows(instance, "fmi3DoStep", STEP_COMPLETE);
+    Status status = phase_allows(instance, "fmi3DoStep", MASK_DO_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (status != RT_OK)
         return S(status);

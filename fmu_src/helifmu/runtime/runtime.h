@@ -113,17 +113,8 @@ enum {
 
 static const char *phase_name(int phase);
 
-/* Allowed phases of the functions both versions share; a layer defines its own where its
-   standard differs. */
-#ifndef MASK_GET
-#define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED | EVENT_MODE | CONTINUOUS_TIME_MODE)
-#endif
-#ifndef MASK_SET
-#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | EVENT_MODE | CONTINUOUS_TIME_MODE)
-#endif
-#ifndef MASK_DERIVATIVES
-#define MASK_DERIVATIVES (EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
-#endif
+/* The phases the layer allows (fmi2.c, fmi3.c: one block at the top of each, where the two
+   standards differ): MASK_GET, MASK_SET, MASK_DERIVATIVES and MASK_ENTER_EVENT. */
 
 typedef struct {
     /* everything that determines the future: an FMU state is a copy of this */
