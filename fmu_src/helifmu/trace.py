@@ -1,6 +1,6 @@
 """Straight-line code traced from a function written over an ``ops`` namespace.
 
-A function such as :func:`helifmu.controller.law` is called once with :class:`Node` values
+A function such as :func:`helifmu.models.controller.controller.law` is called once with :class:`Node` values
 in place of numbers and a :class:`Trace` as ``ops``; every operation builds an expression
 node, and ``ops.let(name, value)`` records an assignment. The assignments are then printed
 as Python (:meth:`Trace.python`, run with :func:`helifmu.codegen.compile_function`) or as C99 (:meth:`Trace.c`) from the same nodes, fully

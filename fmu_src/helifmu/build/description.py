@@ -112,33 +112,42 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
     _common(root, table, 2)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
-        attrs = _variable(vr, v)
-        real = {"unit": v.unit}
-        if v.start is not None:
-            real = {"start": _number(v.start), **real}
-        if v.range:   # FMI 2.0 section 2.2.7: the region the model is designed for
-            real.update(min=_number(v.range[0]), max=_number(v.range[1]))
-        if v.derivative and derivative_dependencies is not None:
-            real["derivative"] = str(table.vr(v.derivative) + 1)
-        SubElement(SubElement(variables, "ScalarVariable", attrs), "Real", real)
+        # FMI 2.0 section 2.2.7: the range is the region the model is designed for
+        real = _values(table, v, {"unit": v.unit}, derivative_dependencies is not None, 1)
+        SubElement(SubElement(variables, "ScalarVariable", _variable(vr, v)), "Real", real)
     index = {v.name: str(i) for i, v in enumerate(table, 1)}   # FMI 2.0 refers by index from 1
     outputs, derivatives, initial = _structure(table, derivative_dependencies)
     structure = SubElement(root, "ModelStructure")
-    listed = SubElement(structure, "Outputs")
-    for v, _ in outputs:
-        SubElement(listed, "Unknown", index=index[v.name], dependencies="")
+    _unknowns(SubElement(structure, "Outputs"), "Unknown", "index", index, outputs)
     if derivatives:
-        listed = SubElement(structure, "Derivatives")
-        for v, names in derivatives:
-            SubElement(listed, "Unknown", index=index[v.name], dependencies=" ".join(index[n] for n in names))
+        _unknowns(SubElement(structure, "Derivatives"), "Unknown", "index", index, derivatives)
     if initial:
-        listed = SubElement(structure, "InitialUnknowns")
-        for v, names in initial:
-            attrs = {"index": index[v.name]}
-            if names is not None:
-                attrs["dependencies"] = " ".join(index[n] for n in names)
-            SubElement(listed, "Unknown", attrs)
+        _unknowns(SubElement(structure, "InitialUnknowns"), "Unknown", "index", index, initial)
     return root
+
+
+def _values(table, v, after_start: dict, model_exchange: bool, first: int) -> dict:
+    """The attributes of *v*'s value: its start (if any), *after_start*, its range as min and
+    max, and (Model Exchange) the state it is the derivative of, referred to by value
+    reference + *first*."""
+    attrs = {} if v.start is None else {"start": _number(v.start)}
+    attrs.update(after_start)
+    if v.range:
+        attrs.update(min=_number(v.range[0]), max=_number(v.range[1]))
+    if v.derivative and model_exchange:
+        attrs["derivative"] = str(table.vr(v.derivative) + first)
+    return attrs
+
+
+def _unknowns(parent: Element, tag: str, key: str, ref: dict, entries) -> None:
+    """A *tag* in *parent* for each ``(variable, names it depends on)`` of *entries*, the
+    variable and the names referred to as *ref* says, as attribute *key* and ``dependencies``
+    (left out where the names are None)."""
+    for v, names in entries:
+        attrs = {key: ref[v.name]}
+        if names is not None:
+            attrs["dependencies"] = " ".join(ref[n] for n in names)
+        SubElement(parent, tag, attrs)
 
 
 #: The independent variable of FMI 3.0, appended to the table (runtime.h's TIME_VR).
@@ -165,12 +174,8 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
         attrs = _variable(vr, v)
         attrs["declaredType"] = QUANTITIES[v.unit]
         attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
-        if v.start is not None:
-            attrs["start"] = _number(v.start)
-        if v.range:   # FMI 3.0 sections 2.4.4 and 2.2.7.3
-            attrs.update(min=_number(v.range[0]), max=_number(v.range[1]))
-        if v.derivative and derivative_dependencies is not None:
-            attrs["derivative"] = str(table.vr(v.derivative))
+        # the range: FMI 3.0 sections 2.4.4 and 2.2.7.3
+        attrs.update(_values(table, v, {}, derivative_dependencies is not None, 0))
         SubElement(variables, "Float64", attrs)
     SubElement(variables, "Float64", {"name": TIME[0], "valueReference": str(len(table)), "description": TIME[1],
                                       "causality": "independent", "variability": "continuous",
@@ -178,16 +183,9 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
     vr = {v.name: str(i) for i, v in enumerate(table)}   # FMI 3.0 refers by value reference
     outputs, derivatives, initial = _structure(table, derivative_dependencies)
     structure = SubElement(root, "ModelStructure")
-    for v, _ in outputs:
-        SubElement(structure, "Output", valueReference=vr[v.name], dependencies="")
-    for v, names in derivatives:
-        SubElement(structure, "ContinuousStateDerivative", valueReference=vr[v.name],
-                   dependencies=" ".join(vr[n] for n in names))
-    for v, names in initial:
-        attrs = {"valueReference": vr[v.name]}
-        if names is not None:
-            attrs["dependencies"] = " ".join(vr[n] for n in names)
-        SubElement(structure, "InitialUnknown", attrs)
+    _unknowns(structure, "Output", "valueReference", vr, outputs)
+    _unknowns(structure, "ContinuousStateDerivative", "valueReference", vr, derivatives)
+    _unknowns(structure, "InitialUnknown", "valueReference", vr, initial)
     return root
 
 

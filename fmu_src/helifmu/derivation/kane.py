@@ -37,6 +37,28 @@ def symbols() -> Symbols:
     return Symbols(q, u, p, f, d_H)
 
 
+def frames(s: Symbols):
+    """N (inertial, n3 up), F (the fuselage: body-123 angles q4, q5, q6, Table 2) and MR (the
+    rotor: q7 about f3, mr3 = f3)."""
+    q4, q5, q6, q7 = s.q[3:]
+    N = me.ReferenceFrame("N")
+    F = N.orientnew("F", "Body", [q4, q5, q6], "123")
+    MR = F.orientnew("MR", "Axis", [q7, F.z])
+    return N, F, MR
+
+
+def centre_of_mass(s: Symbols, N: me.ReferenceFrame):
+    """The fixed point N_O and the centre of mass H_O at q1, q2, q3 along n1, n2, n3, moving
+    with u1, u2, u3 (11)."""
+    q1, q2, q3 = s.q[:3]
+    u1, u2, u3 = s.u[:3]
+    N_O = me.Point("N_O")
+    N_O.set_vel(N, 0)
+    H_O = N_O.locatenew("H_O", q1 * N.x + q2 * N.y + q3 * N.z)
+    H_O.set_vel(N, u1 * N.x + u2 * N.y + u3 * N.z)
+    return N_O, H_O
+
+
 @dataclass
 class Derivation:
     """Everything the derivation produces; vectors are sympy Vectors."""
@@ -59,14 +81,11 @@ class Derivation:
 def derive() -> Derivation:
     """Kane's method for the helicopter of Fig. 1."""
     s = symbols()
-    q1, q2, q3, q4, q5, q6, q7 = s.q
+    (q1, q2, q3), q7 = s.q[:3], s.q[6]         # q4, q5, q6: the orientation of F (frames)
     u1, u2, u3, u4, u5, u6, u7 = s.u
     p, f = s.p, s.f
     t = me.dynamicsymbols._t
-
-    N = me.ReferenceFrame("N")
-    F = N.orientnew("F", "Body", [q4, q5, q6], "123")        # Table 2
-    MR = F.orientnew("MR", "Axis", [q7, F.z])                 # mr3 = f3
+    N, F, MR = frames(s)
 
     # (12), (13): the angular velocity of F written with the orientation's q', then defined
     w_F = F.ang_vel_in(N)
@@ -76,10 +95,7 @@ def derive() -> Derivation:
     MR.set_ang_vel(F, u7 * F.z)
 
     # (5), (6), (7), (11): points; H_O moves with u1..u3 along n1..n3
-    N_O = me.Point("N_O")
-    N_O.set_vel(N, 0)
-    H_O = N_O.locatenew("H_O", q1 * N.x + q2 * N.y + q3 * N.z)
-    H_O.set_vel(N, u1 * N.x + u2 * N.y + u3 * N.z)
+    N_O, H_O = centre_of_mass(s, N)
     O = H_O.locatenew("O", -s.d_H * F.z)
     F_O = O.locatenew("F_O", p["d_O_FO3"] * F.z)
     MR_O = O.locatenew("MR_O", p["d_O_MRO3"] * F.z)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import sympy as sm
 import sympy.physics.mechanics as me
 
-from .kane import Symbols, symbols
+from .kane import Symbols, centre_of_mass, frames, symbols
 
 
 @dataclass
@@ -29,15 +29,13 @@ class Derivation:
 
 def derive() -> Derivation:
     s = symbols()
-    q1, q2, q3, q4, q5, q6, q7 = s.q
-    u1, u2, u3, u4, u5, u6, u7 = s.u
+    q4, q5, q6, q7 = s.q[3:]                   # q1, q2, q3: the position of H_O (centre_of_mass)
+    u1, u2, u3, u4, u5, u6 = s.u[:6]           # u7 = omega_MR, the constraint (15)
     p, f = s.p, s.f
-    t = me.dynamicsymbols._t
     omega = p["omega_MR"]
+    t = me.dynamicsymbols._t
 
-    N = me.ReferenceFrame("N")
-    F = N.orientnew("F", "Body", [q4, q5, q6], "123")
-    MR = F.orientnew("MR", "Axis", [q7, F.z])
+    N, F, MR = frames(s)
     F.set_ang_vel(N, u4 * F.x + u5 * F.y + u6 * F.z)
     MR.set_ang_vel(F, omega * F.z)                      # the constraint (15) imposed directly
 
@@ -45,10 +43,7 @@ def derive() -> Derivation:
     # the distance between them, so that m_F r_F + m_MR r_MR = 0 holds term by term.
     m = p["m_F"] + p["m_MR"]
     delta = p["d_O_MRO3"] - p["d_O_FO3"]
-    N_O = me.Point("N_O")
-    N_O.set_vel(N, 0)
-    H_O = N_O.locatenew("H_O", q1 * N.x + q2 * N.y + q3 * N.z)
-    H_O.set_vel(N, u1 * N.x + u2 * N.y + u3 * N.z)
+    N_O, H_O = centre_of_mass(s, N)
     F_O = H_O.locatenew("F_O", -p["m_MR"] / m * delta * F.z)
     MR_O = H_O.locatenew("MR_O", p["m_F"] / m * delta * F.z)
     TR_O = H_O.locatenew("TR_O", p["d_O_TRO1"] * F.x - s.d_H * F.z)

@@ -1,4 +1,5 @@
-"""The models of the Python FMUs, as the hooks the FMI runtime calls (``runtime/python.h``).
+"""The base of every model's Python hooks (``models/<model>/hooks.py``): what the FMI runtime
+calls in a Python FMU (``runtime/python.h``).
 
 The runtime (``runtime/runtime.h``, the same for the native FMUs) does the FMI part: the state
 machine, the checks of every value, the parameters' rules, FMU states. It keeps the values

@@ -329,63 +329,23 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { NOT_PROVIDED("fmi3EnterConfigurationMode"); }
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { NOT_PROVIDED("fmi3ExitConfigurationMode"); }
 
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
-    NOT_PROVIDED("fmi3GetIntervalDecimal");
-}
-
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                   fmi3IntervalQualifier qualifiers[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
-    NOT_PROVIDED("fmi3GetIntervalFraction");
-}
-
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, fmi3Float64 shifts[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NOT_PROVIDED("fmi3GetShiftDecimal");
-}
-
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3GetShiftFraction");
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, const fmi3Float64 intervals[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)intervals;
-    NOT_PROVIDED("fmi3SetIntervalDecimal");
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, const fmi3UInt64 counters[],
-                                   const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3SetIntervalFraction");
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, const fmi3Float64 shifts[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NOT_PROVIDED("fmi3SetShiftDecimal");
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3SetShiftFraction");
-}
+/* A function of clocks (none here) that takes value references: not provided. */
+#define CLOCKS_NOT_PROVIDED(function, ...)                                                              \
+    fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[],             \
+                        size_t nValueReferences, __VA_ARGS__)                                          \
+    {                                                                                                   \
+        (void)valueReferences; (void)nValueReferences;                                                  \
+        NOT_PROVIDED(#function);                                                                        \
+    }
+CLOCKS_NOT_PROVIDED(fmi3GetIntervalDecimal, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+CLOCKS_NOT_PROVIDED(fmi3GetIntervalFraction, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                    fmi3IntervalQualifier qualifiers[])
+CLOCKS_NOT_PROVIDED(fmi3GetShiftDecimal, fmi3Float64 shifts[])
+CLOCKS_NOT_PROVIDED(fmi3GetShiftFraction, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+CLOCKS_NOT_PROVIDED(fmi3SetIntervalDecimal, const fmi3Float64 intervals[])
+CLOCKS_NOT_PROVIDED(fmi3SetIntervalFraction, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+CLOCKS_NOT_PROVIDED(fmi3SetShiftDecimal, const fmi3Float64 shifts[])
+CLOCKS_NOT_PROVIDED(fmi3SetShiftFraction, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { NOT_PROVIDED("fmi3EvaluateDiscreteStates"); }
 
@@ -526,24 +486,26 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 }
 #endif
 
+/* fmi3GetNumberOf*: *count* into the argument *name* (*out*, not NULL). */
+static Status number_of(fmi3Instance instance, const char *function, const char *name, size_t *out, size_t count)
+{
+    Status status = phase_allows(instance, function, MASK_NUMBER_OF);
+    if (status == RT_OK && !out)
+        return refuse(instance, "%s: argument %s must not be NULL", function, name);
+    if (status == RT_OK)
+        *out = count;
+    return status;
+}
+
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfEventIndicators", MASK_NUMBER_OF);
-    if (status == RT_OK && !nEventIndicators)
-        return S(refuse(instance, "fmi3GetNumberOfEventIndicators: argument nEventIndicators must not be NULL"));
-    if (status == RT_OK)
-        *nEventIndicators = 0;
-    return S(status);
+    return S(number_of(instance, "fmi3GetNumberOfEventIndicators", "nEventIndicators", nEventIndicators, 0));
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfContinuousStates", MASK_NUMBER_OF);
-    if (status == RT_OK && !nContinuousStates)
-        return S(refuse(instance, "fmi3GetNumberOfContinuousStates: argument nContinuousStates must not be NULL"));
-    if (status == RT_OK)
-        *nContinuousStates = N_CONTINUOUS_STATES;
-    return S(status);
+    return S(number_of(instance, "fmi3GetNumberOfContinuousStates", "nContinuousStates", nContinuousStates,
+                       N_CONTINUOUS_STATES));
 }
 
 /* ---- Co-Simulation --------------------------------------------------------------------- */

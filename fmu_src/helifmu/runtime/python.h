@@ -110,9 +110,10 @@ static int python_try(const char *path, char *list, size_t n)
 
 /* python3.dll or a python3XX.dll the host has loaded, else python3.dll under PYTHONHOME, on
    the DLL search path (PATH), in the per-user and the all-users installations. */
-static int python_bind(char *msg, size_t n)
+#define PY_NOT_FOUND "no python3.dll in this process, tried %s; install Python or set PYTHONHOME to its folder"
+static int python_find(char *list, size_t n_list)
 {
-    char list[700] = "", path[MAX_PATH + 64], name[32];
+    char path[MAX_PATH + 64], name[32];
     const char *home = getenv("PYTHONHOME"), *local = getenv("LOCALAPPDATA"), *programs = getenv("ProgramFiles");
     HMODULE lib = GetModuleHandleA("python3.dll");
     for (int minor = PY_MINOR_LAST; !lib && minor >= PY_MINOR_FIRST; minor--) {
@@ -123,26 +124,24 @@ static int python_bind(char *msg, size_t n)
         return 1;
     if (home && *home) {
         snprintf(path, sizeof path, "%s\\python3.dll", home);
-        if (python_try(path, list, sizeof list))
+        if (python_try(path, list, n_list))
             return 1;
     }
     if ((lib = LoadLibraryA("python3.dll")) != NULL && python_resolve(lib))
         return 1;
-    tried(list, sizeof list, "python3.dll on PATH");
+    tried(list, n_list, "python3.dll on PATH");
     for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
         if (local && *local) {
             snprintf(path, sizeof path, "%s\\Programs\\Python\\Python3%d\\python3.dll", local, minor);
-            if (python_try(path, list, sizeof list))
+            if (python_try(path, list, n_list))
                 return 1;
         }
         if (programs && *programs) {
             snprintf(path, sizeof path, "%s\\Python3%d\\python3.dll", programs, minor);
-            if (python_try(path, list, sizeof list))
+            if (python_try(path, list, n_list))
                 return 1;
         }
     }
-    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no python3.dll in this process, tried %s; install "
-             "Python or set PYTHONHOME to its folder", PY_MINOR_FIRST, list);
     return 0;
 }
 #else
@@ -187,17 +186,19 @@ static int python_try_dir(const char *dir, char *list, size_t n)
 
 /* The process's Python, else the build's libpython, one under PYTHONHOME, beside each
    python3 on PATH (its prefix's lib/), then by name on the library path. */
-static int python_bind(char *msg, size_t n)
+#define PY_NOT_FOUND "no libpython in this process, tried %s; install Python's shared library or set PYTHONHOME " \
+                     "to its prefix"
+static int python_find(char *list, size_t n_list)
 {
-    char list[700] = "", dir[4200], name[32];
+    char dir[4200], name[32];
     const char *home = getenv("PYTHONHOME"), *path = getenv("PATH");
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") && python_resolve(RTLD_DEFAULT))
         return 1;
-    if (PY_LIBRARY[0] && python_try(PY_LIBRARY, list, sizeof list))
+    if (PY_LIBRARY[0] && python_try(PY_LIBRARY, list, n_list))
         return 1;
     if (home && *home) {
         snprintf(dir, sizeof dir, "%s/lib", home);
-        if (python_try_dir(dir, list, sizeof list))
+        if (python_try_dir(dir, list, n_list))
             return 1;
     }
     while (path && *path) {
@@ -205,21 +206,30 @@ static int python_bind(char *msg, size_t n)
         snprintf(dir, sizeof dir, "%.*s/python3", (int)len, path);
         if (len && access(dir, X_OK) == 0) {
             snprintf(dir, sizeof dir, "%.*s/../lib", (int)len, path);
-            if (python_try_dir(dir, list, sizeof list))
+            if (python_try_dir(dir, list, n_list))
                 return 1;
         }
         path += len + (path[len] == ':');
     }
     for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
         snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
-        if (python_try(name, list, sizeof list))
+        if (python_try(name, list, n_list))
             return 1;
     }
-    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no libpython in this process, tried %s; install "
-             "Python's shared library or set PYTHONHOME to its prefix", PY_MINOR_FIRST, list);
     return 0;
 }
 #endif
+
+/* Python's functions (pyapi.h) from the first Python python_find finds, else 0 and *msg*
+   says where it looked. */
+static int python_bind(char *msg, size_t n)
+{
+    char list[700] = "";
+    if (python_find(list, sizeof list))
+        return 1;
+    snprintf(msg, n, "cannot load Python 3 (3.%d or later): " PY_NOT_FOUND, PY_MINOR_FIRST, list);
+    return 0;
+}
 
 /* "<Type>: <text>" of the pending exception, which is cleared. */
 static void describe_exception(const char *what, char *msg, size_t n)

@@ -414,11 +414,17 @@ static Status setup_experiment(void *comp, const char *function, int tol_defined
     return RT_OK;
 }
 
+/* A call that only moves the instance from a phase of *from* to the phase *to*. */
+static Status move_to(void *comp, const char *function, int from, int to)
+{
+    BEGIN(function, from);
+    c->s.phase = to;
+    return RT_OK;
+}
+
 static Status enter_initialization(void *comp, const char *function)
 {
-    BEGIN(function, INSTANTIATED);
-    c->s.phase = INITIALIZATION;
-    return RT_OK;
+    return move_to(comp, function, INSTANTIATED, INITIALIZATION);
 }
 
 static Status exit_initialization(void *comp, const char *function)
@@ -442,12 +448,7 @@ static Status exit_initialization(void *comp, const char *function)
     return RT_OK;
 }
 
-static Status terminate(void *comp, const char *function)
-{
-    BEGIN(function, RUNNING);
-    c->s.phase = TERMINATED;
-    return RT_OK;
-}
+static Status terminate(void *comp, const char *function) { return move_to(comp, function, RUNNING, TERMINATED); }
 
 static Status reset(void *comp, const char *function)
 {

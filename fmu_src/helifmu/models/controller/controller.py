@@ -119,7 +119,7 @@ OMEGA_REF_MAX = 20.0
 
 def constants(p, ops=FLOAT) -> dict:
     """What the law needs from the parameters *p* besides the gains: the coefficients of
-    (6) and (30) (:meth:`helifmu.coefficients.Coefficients.formulas`), ``tan_tilt`` and the
+    (6) and (30) (:meth:`helifmu.models.helicopter.coefficients.Coefficients.formulas`), ``tan_tilt`` and the
     shaper's ``omega_ref``."""
     return {**Coefficients.formulas(p), "tan_tilt": ops.tan(p["tilt_max"]),
             "omega_ref": ops.min(0.9 * math.e * p["a_max"] / p["v_max"], OMEGA_REF_MAX)}
@@ -289,13 +289,13 @@ class FlightController:
     Parameters
     ----------
     **params
-        Controller parameters named as in :data:`helifmu.variables.CONTROLLER`: the vehicle
+        Controller parameters named as in :data:`helifmu.models.controller.table.CONTROLLER`: the vehicle
         parameters it assumes (Helicopter names) and the gains and limits; missing ones take
         their defaults.
 
     Raises
     ------
-    ControllerError, helifmu.coefficients.ParameterError
+    ControllerError, helifmu.models.helicopter.coefficients.ParameterError
         If a value breaks its rule (:meth:`helifmu.variables.Variable.rules`).
     """
 

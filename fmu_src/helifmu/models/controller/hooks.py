@@ -14,9 +14,9 @@ from .table import CONTROLLER
 
 
 class ControllerHooks(Hooks):
-    """The flight controller of :mod:`helifmu.controller`; ``w`` is its state
-    (:data:`helifmu.controller.STATE_NAMES`): the integrals of the position errors, the
-    shaped reference's position and velocity."""
+    """The flight controller of :mod:`helifmu.models.controller.controller`; ``w`` is its
+    state (:data:`helifmu.models.controller.controller.STATE_NAMES`): the integrals of the
+    position errors, the shaped reference's position and velocity."""
 
     table = CONTROLLER
     n_internal = len(STATE_NAMES)

@@ -49,7 +49,7 @@ _COMMANDS = tuple(
              None, "calculated", depends_on=tuple(m.name for m in _MEASURED + REFERENCE_INPUTS))
     for v in HELICOPTER if v.causality == "input")
 
-#: The flight controller (:mod:`helifmu.controller`): the vehicle parameters it assumes
+#: The flight controller (:mod:`helifmu.models.controller.controller`): the vehicle parameters it assumes
 #: (named and defaulting as the Helicopter's), its gains and limits, the measured state and
 #: references as inputs, the six Helicopter inputs as outputs.
 CONTROLLER = Table((

@@ -86,7 +86,7 @@ class Coefficients:
         Parameters
         ----------
         **params
-            Any of :data:`helifmu.variables.PARAMETERS`; missing ones take their defaults.
+            Any of :data:`helifmu.models.helicopter.table.PARAMETERS`; missing ones take their defaults.
 
         Raises
         ------

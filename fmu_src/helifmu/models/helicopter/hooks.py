@@ -12,7 +12,7 @@ from .table import HELICOPTER, PARAMETERS, STATES
 
 
 class HelicopterHooks(Hooks):
-    """The seed paper's helicopter (:class:`helifmu.plant.HelicopterModel`); ``w[0]`` is the
+    """The seed paper's helicopter (:class:`helifmu.models.helicopter.plant.HelicopterModel`); ``w[0]`` is the
     step size the integrator proposes next (0 before the first step)."""
 
     table = HELICOPTER

@@ -1,5 +1,6 @@
-"""The helicopter as a plain Python object: the dynamics of :mod:`helifmu.coefficients` advanced in
-time by :class:`helifmu.integrator.DormandPrince`, with inputs held over each step.
+"""The helicopter as a plain Python object: the dynamics of
+:mod:`helifmu.models.helicopter.coefficients` advanced in time by
+:class:`helifmu.integrator.DormandPrince`, with inputs held over each step.
 
 This is what the FMU's slave runs, and what tests and tools call without FMI::
 
