@@ -84,21 +84,6 @@ def source_tag() -> str:
     return h.hexdigest()[:12]
 
 
-def derivative_dependencies(table) -> dict[str, list[str]]:
-    """For each state derivative of *table*: the states and inputs it depends on, the
-    nonzero pattern of the derivation's Jacobian (helifmu.derivation.generate.jacobian_c)."""
-    import importlib
-
-    from ..equations import load
-    from ..models.helicopter.table import INPUTS, STATES
-
-    load("kane")
-    pattern = importlib.import_module(f"{PACKAGE.name}.generated.kane").JACOBIAN_PATTERN
-    knowns = (*STATES, *INPUTS)
-    return {v.name: [knowns[c] for r, c in pattern if v.derivative in STATES and r == STATES.index(v.derivative)]
-            for v in table if v.derivative}
-
-
 def _header(model, kind: str, guid: str, data: dict) -> str:
     tolerance = DEFAULT_EXPERIMENT[3]
     kind = "python" if kind == "python" else "native"   # the hooks: the FMI version does not matter
@@ -149,7 +134,7 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
     generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
     description = model.description + ("" if kind == "python" else " (native C99)")
     table = model.table_of(kind)
-    me = derivative_dependencies(table) if model.model_exchange(kind) else None
+    me = model.derivatives(table) if model.model_exchange(kind) else None
     # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
     sources = C_RUNTIME[version][:1]
 

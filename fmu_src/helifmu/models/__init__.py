@@ -63,6 +63,9 @@ class Model:
     native_table : Table, optional
         The native twin's variables if it has more (the Helicopter's Model Exchange
         derivatives, appended); it is Model Exchange too when some have a ``derivative``.
+    derivatives : callable, optional
+        For Model Exchange: ``derivatives(table)``, the states and inputs each state
+        derivative of the table depends on (the modelDescription's ModelStructure).
     """
 
     name: str
@@ -75,6 +78,7 @@ class Model:
     data: tuple[tuple[str, str], ...] = ()
     options: dict = field(default_factory=dict)
     native_table: Table | None = None
+    derivatives: Callable[[Table], dict] | None = None
 
     def table_of(self, kind: str) -> Table:
         """The variables of the FMU of *kind* (the native ones in the FMI 3.0 kind too)."""
@@ -95,7 +99,7 @@ MODELS = {m.name: m for m in (
           "main rotor, Kane's method, eqs. (14) and (34)",
           HelicopterHooks, helicopter_h.model_h, helicopter_docs.sections,
           (HERE / "helicopter" / "helicopter.h", HERE / "helicopter" / "dopri5.h"), options={"derivation": "kane"},
-          native_table=HELICOPTER_ME),
+          native_table=HELICOPTER_ME, derivatives=helicopter_h.derivative_dependencies),
     Model("HelicopterNE", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
           "by Newton-Euler (the paper's comparison, section 3.4)",

@@ -82,3 +82,13 @@ def model_exchange(table, gen) -> list[str]:
     lines += [f"    const double {t} = {e};" for t, e in gen.C_JACOBIAN]
     lines += [f"    J[{k}] = J{r}_{c};" for k, (r, c) in enumerate(pattern)]
     return lines + ["}", ""]
+
+
+def derivative_dependencies(table) -> dict[str, list[str]]:
+    """For each state derivative of *table*: the states and inputs it depends on, the
+    nonzero pattern of the derivation's Jacobian (helifmu.derivation.generate.jacobian_c)."""
+    load("kane")
+    pattern = importlib.import_module(f"{__package__.split('.')[0]}.generated.kane").JACOBIAN_PATTERN
+    knowns = (*STATES, *INPUTS)
+    return {v.name: [knowns[c] for r, c in pattern if v.derivative in STATES and r == STATES.index(v.derivative)]
+            for v in table if v.derivative}
