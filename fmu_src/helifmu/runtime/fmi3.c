@@ -44,16 +44,26 @@ static void host_log(const Host *host, const char *name, int status, const char 
 #define TIME_VR N_VARS
 #define F_ENTER_EVENT "fmi3EnterEventMode"
 #define F_COMPLETED "fmi3CompletedIntegratorStep"
-/* section 3.2.1: fmi3EnterEventMode only from Continuous-Time Mode (and Step Mode with
-   eventModeUsed, which needs hasEventMode) */
-#define MASK_ENTER_EVENT CONTINUOUS_TIME_MODE
 /* section 2.3.1: loggingOn = fmi3False: no logMessage call at all; fmi3True: every category */
 #define LOG_INITIAL(on) ((on) ? LOG_ALL : 0u)
-/* FMI 3.0: values can be read when instantiated (the start values); StepMode after
+
+/* ---- the states each function is allowed in (sections 2.3, 3.2 and 4.2) --------------- */
+/* those that runtime.h and model_exchange.h take from the layer */
+/* values can be read when instantiated (the start values); StepMode after
    terminateSimulation is StepMode to the standard: inputs can be set */
 #define MASK_GET ANY_PHASE
 #define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | STEP_FAILED | EVENT_MODE | CONTINUOUS_TIME_MODE)
 #define MASK_DERIVATIVES (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+/* section 3.2.1: fmi3EnterEventMode only from Continuous-Time Mode (and Step Mode with
+   eventModeUsed, which needs hasEventMode) */
+#define MASK_ENTER_EVENT CONTINUOUS_TIME_MODE
+/* this file's own */
+#define MASK_PARTIALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define MASK_UPDATE_DISCRETE_STATES EVENT_MODE
+#define MASK_COMPLETED_STEP CONTINUOUS_TIME_MODE
+#define MASK_NOMINALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define MASK_NUMBER_OF ANY_PHASE /* fmi3GetNumberOfEventIndicators, fmi3GetNumberOfContinuousStates */
+#define MASK_DO_STEP STEP_COMPLETE
 
 #include "runtime.h"
 
@@ -275,8 +285,6 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 }
 
 /* ---- partial derivatives (Model Exchange) ---------------------------------------------- */
-#define MASK_PARTIALS (INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
-
 /* The seed has one value per known (directional) or unknown (adjoint), the sensitivity one
    per unknown (directional) or known (adjoint). */
 static Status partials(fmi3Instance instance, const char *function, int adjoint, const fmi3ValueReference unknowns[],
@@ -321,63 +329,23 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { NOT_PROVIDED("fmi3EnterConfigurationMode"); }
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { NOT_PROVIDED("fmi3ExitConfigurationMode"); }
 
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
-    NOT_PROVIDED("fmi3GetIntervalDecimal");
-}
-
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                   fmi3IntervalQualifier qualifiers[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
-    NOT_PROVIDED("fmi3GetIntervalFraction");
-}
-
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, fmi3Float64 shifts[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NOT_PROVIDED("fmi3GetShiftDecimal");
-}
-
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3GetShiftFraction");
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, const fmi3Float64 intervals[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)intervals;
-    NOT_PROVIDED("fmi3SetIntervalDecimal");
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, const fmi3UInt64 counters[],
-                                   const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3SetIntervalFraction");
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, const fmi3Float64 shifts[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NOT_PROVIDED("fmi3SetShiftDecimal");
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
-{
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NOT_PROVIDED("fmi3SetShiftFraction");
-}
+/* A function of clocks (none here) that takes value references: not provided. */
+#define CLOCKS_NOT_PROVIDED(function, ...)                                                              \
+    fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[],             \
+                        size_t nValueReferences, __VA_ARGS__)                                          \
+    {                                                                                                   \
+        (void)valueReferences; (void)nValueReferences;                                                  \
+        NOT_PROVIDED(#function);                                                                        \
+    }
+CLOCKS_NOT_PROVIDED(fmi3GetIntervalDecimal, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+CLOCKS_NOT_PROVIDED(fmi3GetIntervalFraction, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                    fmi3IntervalQualifier qualifiers[])
+CLOCKS_NOT_PROVIDED(fmi3GetShiftDecimal, fmi3Float64 shifts[])
+CLOCKS_NOT_PROVIDED(fmi3GetShiftFraction, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+CLOCKS_NOT_PROVIDED(fmi3SetIntervalDecimal, const fmi3Float64 intervals[])
+CLOCKS_NOT_PROVIDED(fmi3SetIntervalFraction, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+CLOCKS_NOT_PROVIDED(fmi3SetShiftDecimal, const fmi3Float64 shifts[])
+CLOCKS_NOT_PROVIDED(fmi3SetShiftFraction, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { NOT_PROVIDED("fmi3EvaluateDiscreteStates"); }
 
@@ -391,7 +359,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime)
 {
-    Status status = phase_allows(instance, "fmi3UpdateDiscreteStates", EVENT_MODE);
+    Status status = phase_allows(instance, "fmi3UpdateDiscreteStates", MASK_UPDATE_DISCRETE_STATES);
     if (status != RT_OK)
         return S(status);
     if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
@@ -412,7 +380,7 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
 {
     int enter = 0, end = 0;
-    Status status = phase_allows(instance, "fmi3CompletedIntegratorStep", CONTINUOUS_TIME_MODE);
+    Status status = phase_allows(instance, "fmi3CompletedIntegratorStep", MASK_COMPLETED_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (status != RT_OK)
         return S(status);
@@ -452,8 +420,7 @@ fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuous
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
 {
-    return S(get_nominals(instance, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates,
-                          INITIALIZATION | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED));
+    return S(get_nominals(instance, "fmi3GetNominalsOfContinuousStates", nominals, nContinuousStates, MASK_NOMINALS));
 }
 
 #define N_CONTINUOUS_STATES N_STATES
@@ -519,24 +486,26 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 }
 #endif
 
+/* fmi3GetNumberOf*: *count* into the argument *name* (*out*, not NULL). */
+static Status number_of(fmi3Instance instance, const char *function, const char *name, size_t *out, size_t count)
+{
+    Status status = phase_allows(instance, function, MASK_NUMBER_OF);
+    if (status == RT_OK && !out)
+        return refuse(instance, "%s: argument %s must not be NULL", function, name);
+    if (status == RT_OK)
+        *out = count;
+    return status;
+}
+
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfEventIndicators", ANY_PHASE);
-    if (status == RT_OK && !nEventIndicators)
-        return S(refuse(instance, "fmi3GetNumberOfEventIndicators: argument nEventIndicators must not be NULL"));
-    if (status == RT_OK)
-        *nEventIndicators = 0;
-    return S(status);
+    return S(number_of(instance, "fmi3GetNumberOfEventIndicators", "nEventIndicators", nEventIndicators, 0));
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
-    Status status = phase_allows(instance, "fmi3GetNumberOfContinuousStates", ANY_PHASE);
-    if (status == RT_OK && !nContinuousStates)
-        return S(refuse(instance, "fmi3GetNumberOfContinuousStates: argument nContinuousStates must not be NULL"));
-    if (status == RT_OK)
-        *nContinuousStates = N_CONTINUOUS_STATES;
-    return S(status);
+    return S(number_of(instance, "fmi3GetNumberOfContinuousStates", "nContinuousStates", nContinuousStates,
+                       N_CONTINUOUS_STATES));
 }
 
 /* ---- Co-Simulation --------------------------------------------------------------------- */
@@ -555,7 +524,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     Instance *c = (Instance *)instance;
-    Status status = phase_allows(instance, "fmi3DoStep", STEP_COMPLETE);
+    Status status = phase_allows(instance, "fmi3DoStep", MASK_DO_STEP);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (status != RT_OK)
         return S(status);

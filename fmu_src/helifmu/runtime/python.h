@@ -1,6 +1,7 @@
 /*
  * The hooks of the Python FMUs for runtime.h: each forwards to the model's Python object, an
- * instance of a class of helifmu.fmi.hooks (PY_CLASS), loaded from the helifmu package in
+ * instance of the class PY_CLASS of the module PY_MODULE of the helifmu package (the model's
+ * hooks, helifmu.models.<model>.hooks), loaded from the helifmu package in
  * the FMU's resources/ under the private module name _helifmu_<PY_TAG>. The object owns two
  * bytearrays, _v and _w (N_VARS and N_INTERNAL doubles): before a hook the runtime copies the
  * instance's v and w into them, after a hook that succeeded it copies them back, so that
@@ -37,11 +38,11 @@ typedef struct {
     PyObject *w;
 } PyModel;
 
-/* load(resources, tag, cls): the model object, from the package bundled in resources/;
+/* load(resources, tag, hooks, cls): the model object, from the package bundled in resources/;
    a package cached from an extraction of this FMU that is gone is loaded again. */
 static const char BOOT[] =
     "import importlib, importlib.util, os, sys\n"
-    "def load(resources, tag, cls):\n"
+    "def load(resources, tag, hooks, cls):\n"
     "    if not os.path.isdir(resources):\n"
     "        raise FileNotFoundError('the resources folder ' + resources + ' does not exist')\n"
     "    name = '_helifmu_' + tag\n"
@@ -63,7 +64,7 @@ static const char BOOT[] =
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
-    "    return getattr(importlib.import_module(name + '.fmi.hooks'), cls)(resources)\n";
+    "    return getattr(importlib.import_module(name + '.' + hooks), cls)(resources)\n";
 
 static PyObject *boot_load;       /* BOOT's load, once per process */
 static char python_error[900];    /* why the interpreter could not be had, if so */
@@ -109,9 +110,10 @@ static int python_try(const char *path, char *list, size_t n)
 
 /* python3.dll or a python3XX.dll the host has loaded, else python3.dll under PYTHONHOME, on
    the DLL search path (PATH), in the per-user and the all-users installations. */
-static int python_bind(char *msg, size_t n)
+#define PY_NOT_FOUND "no python3.dll in this process, tried %s; install Python or set PYTHONHOME to its folder"
+static int python_find(char *list, size_t n_list)
 {
-    char list[700] = "", path[MAX_PATH + 64], name[32];
+    char path[MAX_PATH + 64], name[32];
     const char *home = getenv("PYTHONHOME"), *local = getenv("LOCALAPPDATA"), *programs = getenv("ProgramFiles");
     HMODULE lib = GetModuleHandleA("python3.dll");
     for (int minor = PY_MINOR_LAST; !lib && minor >= PY_MINOR_FIRST; minor--) {
@@ -122,26 +124,24 @@ static int python_bind(char *msg, size_t n)
         return 1;
     if (home && *home) {
         snprintf(path, sizeof path, "%s\\python3.dll", home);
-        if (python_try(path, list, sizeof list))
+        if (python_try(path, list, n_list))
             return 1;
     }
     if ((lib = LoadLibraryA("python3.dll")) != NULL && python_resolve(lib))
         return 1;
-    tried(list, sizeof list, "python3.dll on PATH");
+    tried(list, n_list, "python3.dll on PATH");
     for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
         if (local && *local) {
             snprintf(path, sizeof path, "%s\\Programs\\Python\\Python3%d\\python3.dll", local, minor);
-            if (python_try(path, list, sizeof list))
+            if (python_try(path, list, n_list))
                 return 1;
         }
         if (programs && *programs) {
             snprintf(path, sizeof path, "%s\\Python3%d\\python3.dll", programs, minor);
-            if (python_try(path, list, sizeof list))
+            if (python_try(path, list, n_list))
                 return 1;
         }
     }
-    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no python3.dll in this process, tried %s; install "
-             "Python or set PYTHONHOME to its folder", PY_MINOR_FIRST, list);
     return 0;
 }
 #else
@@ -186,17 +186,19 @@ static int python_try_dir(const char *dir, char *list, size_t n)
 
 /* The process's Python, else the build's libpython, one under PYTHONHOME, beside each
    python3 on PATH (its prefix's lib/), then by name on the library path. */
-static int python_bind(char *msg, size_t n)
+#define PY_NOT_FOUND "no libpython in this process, tried %s; install Python's shared library or set PYTHONHOME " \
+                     "to its prefix"
+static int python_find(char *list, size_t n_list)
 {
-    char list[700] = "", dir[4200], name[32];
+    char dir[4200], name[32];
     const char *home = getenv("PYTHONHOME"), *path = getenv("PATH");
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") && python_resolve(RTLD_DEFAULT))
         return 1;
-    if (PY_LIBRARY[0] && python_try(PY_LIBRARY, list, sizeof list))
+    if (PY_LIBRARY[0] && python_try(PY_LIBRARY, list, n_list))
         return 1;
     if (home && *home) {
         snprintf(dir, sizeof dir, "%s/lib", home);
-        if (python_try_dir(dir, list, sizeof list))
+        if (python_try_dir(dir, list, n_list))
             return 1;
     }
     while (path && *path) {
@@ -204,21 +206,30 @@ static int python_bind(char *msg, size_t n)
         snprintf(dir, sizeof dir, "%.*s/python3", (int)len, path);
         if (len && access(dir, X_OK) == 0) {
             snprintf(dir, sizeof dir, "%.*s/../lib", (int)len, path);
-            if (python_try_dir(dir, list, sizeof list))
+            if (python_try_dir(dir, list, n_list))
                 return 1;
         }
         path += len + (path[len] == ':');
     }
     for (int minor = PY_MINOR_LAST; minor >= PY_MINOR_FIRST; minor--) {
         snprintf(name, sizeof name, "libpython3.%d.so.1.0", minor);
-        if (python_try(name, list, sizeof list))
+        if (python_try(name, list, n_list))
             return 1;
     }
-    snprintf(msg, n, "cannot load Python 3 (3.%d or later): no libpython in this process, tried %s; install "
-             "Python's shared library or set PYTHONHOME to its prefix", PY_MINOR_FIRST, list);
     return 0;
 }
 #endif
+
+/* Python's functions (pyapi.h) from the first Python python_find finds, else 0 and *msg*
+   says where it looked. */
+static int python_bind(char *msg, size_t n)
+{
+    char list[700] = "";
+    if (python_find(list, sizeof list))
+        return 1;
+    snprintf(msg, n, "cannot load Python 3 (3.%d or later): " PY_NOT_FOUND, PY_MINOR_FIRST, list);
+    return 0;
+}
 
 /* "<Type>: <text>" of the pending exception, which is cleared. */
 static void describe_exception(const char *what, char *msg, size_t n)
@@ -370,7 +381,7 @@ static void *model_instantiate(const char *resources, char *msg, size_t n)
     gil = PyGILState_Ensure();
     location = PyUnicode_DecodeFSDefault(path);
     if (location) {
-        m->obj = PyObject_CallFunction(boot_load, "Oss", location, PY_TAG, PY_CLASS);
+        m->obj = PyObject_CallFunction(boot_load, "Osss", location, PY_TAG, PY_MODULE, PY_CLASS);
         Py_DecRef(location);
     }
     if (m->obj) {

@@ -17,7 +17,7 @@
  * function's own name for the messages. Statuses are the values both standards share
  * (OK 0, Warning 1, Discard 2, Error 3: RT_OK and so on, as windows.h has ERROR).
  *
- * The model comes from the generated model.h (helifmu.runtime.model_h), written from the
+ * The model comes from the generated model.h (helifmu.models.<model>.model_h), written from the
  * variable table: the tables (START, NAMES, DESCRIPTIONS, CAUSALITY, CALCULATED, TUNABLE),
  * MODEL_IDENTIFIER, MODEL_GUID, N_VARS, N_INTERNAL, the parameters' rules
  * (model_check_parameters), the state's rules (model_check_state), and the hooks of the
@@ -113,17 +113,8 @@ enum {
 
 static const char *phase_name(int phase);
 
-/* Allowed phases of the functions both versions share; a layer defines its own where its
-   standard differs. */
-#ifndef MASK_GET
-#define MASK_GET (INITIALIZATION | STEP_COMPLETE | STEP_FAILED | TERMINATED | EVENT_MODE | CONTINUOUS_TIME_MODE)
-#endif
-#ifndef MASK_SET
-#define MASK_SET (INSTANTIATED | INITIALIZATION | STEP_COMPLETE | EVENT_MODE | CONTINUOUS_TIME_MODE)
-#endif
-#ifndef MASK_DERIVATIVES
-#define MASK_DERIVATIVES (EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
-#endif
+/* The phases the layer allows (fmi2.c, fmi3.c: one block at the top of each, where the two
+   standards differ): MASK_GET, MASK_SET, MASK_DERIVATIVES and MASK_ENTER_EVENT. */
 
 typedef struct {
     /* everything that determines the future: an FMU state is a copy of this */
@@ -423,11 +414,17 @@ static Status setup_experiment(void *comp, const char *function, int tol_defined
     return RT_OK;
 }
 
+/* A call that only moves the instance from a phase of *from* to the phase *to*. */
+static Status move_to(void *comp, const char *function, int from, int to)
+{
+    BEGIN(function, from);
+    c->s.phase = to;
+    return RT_OK;
+}
+
 static Status enter_initialization(void *comp, const char *function)
 {
-    BEGIN(function, INSTANTIATED);
-    c->s.phase = INITIALIZATION;
-    return RT_OK;
+    return move_to(comp, function, INSTANTIATED, INITIALIZATION);
 }
 
 static Status exit_initialization(void *comp, const char *function)
@@ -451,12 +448,7 @@ static Status exit_initialization(void *comp, const char *function)
     return RT_OK;
 }
 
-static Status terminate(void *comp, const char *function)
-{
-    BEGIN(function, RUNNING);
-    c->s.phase = TERMINATED;
-    return RT_OK;
-}
+static Status terminate(void *comp, const char *function) { return move_to(comp, function, RUNNING, TERMINATED); }
 
 static Status reset(void *comp, const char *function)
 {

@@ -53,10 +53,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .coefficients import Coefficients
-from .codegen import compile_function
-from .trace import Trace
-from .variables import CONTROLLER, CONTROLLER_BOUND, PARAMETERS, STATES
+from ..helicopter.coefficients import Coefficients
+from ...codegen import compile_function
+from ...trace import Trace
+from ..helicopter.table import PARAMETERS, STATES
+from .table import CONTROLLER, CONTROLLER_BOUND
 
 #: Controller parameters that are not vehicle parameters: gains, limits, rotor torque models.
 GAINS = tuple(n for n in CONTROLLER.names("parameter") if n not in PARAMETERS)
@@ -118,7 +119,7 @@ OMEGA_REF_MAX = 20.0
 
 def constants(p, ops=FLOAT) -> dict:
     """What the law needs from the parameters *p* besides the gains: the coefficients of
-    (6) and (30) (:meth:`helifmu.coefficients.Coefficients.formulas`), ``tan_tilt`` and the
+    (6) and (30) (:meth:`helifmu.models.helicopter.coefficients.Coefficients.formulas`), ``tan_tilt`` and the
     shaper's ``omega_ref``."""
     return {**Coefficients.formulas(p), "tan_tilt": ops.tan(p["tilt_max"]),
             "omega_ref": ops.min(0.9 * math.e * p["a_max"] / p["v_max"], OMEGA_REF_MAX)}
@@ -288,13 +289,13 @@ class FlightController:
     Parameters
     ----------
     **params
-        Controller parameters named as in :data:`helifmu.variables.CONTROLLER`: the vehicle
+        Controller parameters named as in :data:`helifmu.models.controller.table.CONTROLLER`: the vehicle
         parameters it assumes (Helicopter names) and the gains and limits; missing ones take
         their defaults.
 
     Raises
     ------
-    ControllerError, helifmu.coefficients.ParameterError
+    ControllerError, helifmu.models.helicopter.coefficients.ParameterError
         If a value breaks its rule (:meth:`helifmu.variables.Variable.rules`).
     """
 
