@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from ..paths import RUNTIME
 from ..variables import Table
 from .controller import docs as controller_docs, model_h as controller_h
 from .controller.hooks import ControllerHooks
@@ -110,7 +111,7 @@ MODELS = {m.name: m for m in (
           ControllerHooks, controller_h.model_h, controller_docs.sections, (HERE / "controller" / "controller.h",)),
     Model("References", REFERENCES,
           "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
-          ReferencesHooks, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h",),
+          ReferencesHooks, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h", RUNTIME / "steptable.h"),
           data=(("references", REFERENCE_FILE),)),
 )}
 

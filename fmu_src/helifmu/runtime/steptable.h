@@ -1,7 +1,8 @@
 /*
  * The piecewise-constant table of the references, as helifmu/steptable.py plays it: at time t
  * the last row whose time is at or before t (within 1e-9 relative), the first row before it.
- * Included (static) by the compiled loop (helifmu/cosim/compiled/loop.c).
+ * Included (static) by the compiled loop (helifmu/cosim/compiled/loop.c) and the native References
+ * FMU (helifmu/models/references/references.h).
  */
 #ifndef HELIFMU_STEPTABLE_H
 #define HELIFMU_STEPTABLE_H

@@ -1,8 +1,10 @@
 /*
  * The native References' hooks for runtime.h: the compiled-in rows, piecewise constant: at time
- * t the last row whose time is at or before t (within 1e-9 s relative), the first row
- * before it; as helifmu/models/references/hooks.py. w[0] is the time shown.
+ * t the last row whose time is at or before t (runtime/steptable.h, as helifmu/steptable.py
+ * plays it). w[0] is the time shown.
  */
+#include "steptable.h"
+
 #define N_INTERNAL 1
 
 static int native_model; /* the hooks keep nothing outside State */
@@ -17,11 +19,7 @@ static void model_free(void *m) { (void)m; }
 
 static void show(double *v, double *w, double t)
 {
-    double limit = t + 1e-9 * fmax(1.0, fabs(t));
-    int i = 0;
-    while (i < N_ROWS && ROW_TIMES[i] <= limit)
-        i++;
-    i = i > 0 ? i - 1 : 0;
+    int i = steptable_row(ROW_TIMES, N_ROWS, t);
     for (int j = 0; j < N_REFS; j++)
         v[REF_VR[j]] = ROWS[i][j];
     w[0] = t;
