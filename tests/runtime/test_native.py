@@ -16,7 +16,7 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from conftest import Instance
+from tests.conftest import Instance
 from helifmu.variables import STATES
 
 FMPY = str(Path(sys.executable).with_name("fmpy"))
@@ -52,7 +52,7 @@ def test_validates_and_keeps_the_interface(built, model):
 @pytest.mark.parametrize("model", NATIVE)
 def test_binaries_export_fmi2_and_need_no_python(built, model, tmp_path):
     """linux64 always, win64 where MinGW-w64 is installed (CI installs it)."""
-    from test_integration import FMI2_FUNCTIONS
+    from tests.runtime.test_integration import FMI2_FUNCTIONS
 
     root = Path(extract(str(built[f"native/{model}"]), unzipdir=str(tmp_path)))
     lib = root / f"binaries/linux64/{model}.so"
@@ -299,7 +299,7 @@ def test_both_helicopters_answer_overflowing_states_alike(built, start):
     """Start values near the largest float: step by step the Python and the native FMU give
     the same status and the same (finite) state; where the next state would not be finite,
     both discard the step (the Python integrator once accepted q1 = inf)."""
-    from raw_host import isolated
+    from tests.helpers.raw_host import isolated
 
     def run():
         out = []

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
-from conftest import REPO
+from tests.helpers import REPO
 from helifmu.paths import FMI_HEADERS
 from helifmu.fmi.catalog import MODELS, fmu_key
 from helifmu.runtime.build import PLATFORMS

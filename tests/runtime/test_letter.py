@@ -15,8 +15,8 @@ import pytest
 from fmpy import extract
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
-from raw_host3 import RawFMU3
+from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
+from tests.helpers.raw_host3 import RawFMU3
 
 FMUS = {2: [fmu_key(m, k) for m, k in every_fmu(2)], 3: [fmu_key(m, k) for m, k in every_fmu(3)]}
 EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]

@@ -5,7 +5,7 @@ import pytest
 
 from helifmu.fmi.docs import TABLES, markdown_table
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 @pytest.mark.parametrize("model", sorted(TABLES))

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO
+from tests.helpers import REPO
 from helifmu.campaign.cli import main, run_campaign
 from helifmu.campaign.results import read_rows
 from helifmu.campaign.spec import read_spec
@@ -180,7 +180,7 @@ def test_a_worker_keeps_its_fmus_from_chunk_to_chunk(built, tmp_path):
     """One extraction and one set of instances per worker process: fmi2Reset between runs,
     also after a refused one, and the same results as the first run."""
     from helifmu.campaign.cli import check
-    from raw_host import isolated
+    from tests.helpers.raw_host import isolated
 
     path = _spec(tmp_path, f'ssp = "{built["native/HelicopterLoop"]}"\nstop_time = 10.0\n')
     settings = check(read_spec(path))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from raw_host import DEFAULT, OK
+from tests.helpers.raw_host import DEFAULT, OK
 
 LOG_MESSAGE = CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
 P = c_void_p

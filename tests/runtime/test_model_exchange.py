@@ -14,8 +14,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 
-from reference import REFERENCE_INPUTS, REFERENCE_START
-from conftest import REPO
+from tests.helpers.reference import REFERENCE_INPUTS, REFERENCE_START
+from tests.helpers import REPO
 from helifmu.variables import DEFAULTS, INPUTS, PARAMETERS
 
 INPUT_TYPE = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]
@@ -172,7 +172,7 @@ def test_the_model_exchange_helicopter_flies_the_closed_loop(built):
     communication step, the project's master): the default scenario tracked as the
     Co-Simulation loop tracks it (before each step within 2 cm), the two within 1 mm."""
     from helifmu.master import Master
-    from test_loop import _errors_before_steps
+    from tests.cosim.test_loop import _errors_before_steps
 
     ssp = built["native/HelicopterLoop"]
     me = Master(ssp, model_exchange=("Helicopter",)).run()

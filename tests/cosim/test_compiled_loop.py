@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import REPO
+from tests.helpers import REPO
 from helifmu import loop
 from helifmu.errors import UserError
 from helifmu.master import Master

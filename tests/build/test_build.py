@@ -13,7 +13,7 @@ import pytest
 
 from helifmu.runtime.build import COMPILERS, find_compilers, left_out
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-windows")}
 
 

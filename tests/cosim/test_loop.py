@@ -247,7 +247,7 @@ def test_a_refused_step_in_ecos_neither_hangs_nor_crashes(built, loop):
     """ecos 0.7.2 does not look at doStep's status: it goes on calling doStep, which the FMU
     refuses (fmi2Error, logged: not allowed in StepFailed), so that the Helicopter stays at
     the start of the refused step until ecos's stop time; the process goes on."""
-    from raw_host import isolated
+    from tests.helpers.raw_host import isolated
 
     t, q5 = isolated(_ecos_discard, built[loop], timeout=60)
     assert t == pytest.approx(1.0) and q5 == 1.5707

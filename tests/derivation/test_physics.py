@@ -9,7 +9,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from helifmu.variables import HELICOPTER, DEFAULTS, STATES
-from reference import NewtonEuler, angle_difference, rotation_body123
+from tests.helpers.reference import NewtonEuler, angle_difference, rotation_body123
 
 G = DEFAULTS["g"]
 M = DEFAULTS["m_F"] + DEFAULTS["m_MR"]
@@ -154,9 +154,9 @@ def test_reproduces_the_reference_result_shipped_in_models(built, model):
     what an importer should get with the scenario of Helicopter_ref.md; a plain header
     (MATLAB's readtable, OpenModelica's CSV reader) and every output of the FMU."""
     from pathlib import Path
-    from reference import REFERENCE_INPUTS, REFERENCE_START
+    from tests.helpers.reference import REFERENCE_INPUTS, REFERENCE_START
 
-    ref_path = Path(__file__).resolve().parents[1] / "models" / "Helicopter_ref.csv"
+    ref_path = Path(__file__).resolve().parents[2] / "models" / "Helicopter_ref.csv"
     assert ref_path.read_text().splitlines()[0] == "time," + ",".join(HELICOPTER.names("output"))
     ref = np.genfromtxt(ref_path, delimiter=",", names=True)
     names = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]

@@ -18,7 +18,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated, play_call_table
+from tests.helpers.raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated, play_call_table
 
 FMUS = [fmu_key(m, kind) for m, kind in every_fmu()]
 HELICOPTERS = [k for k in FMUS if k.endswith(("Helicopter", "HelicopterNE"))]
@@ -419,7 +419,7 @@ def test_a_crash_in_the_child_fails_the_test():
     """The isolation itself: a segmentation fault and a hang are reported, not suffered."""
     import faulthandler
 
-    from raw_host import Crashed
+    from tests.helpers.raw_host import Crashed
 
     def segfault():
         faulthandler.disable()   # this crash is meant: no traceback on the test's output

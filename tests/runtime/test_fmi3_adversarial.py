@@ -16,8 +16,8 @@ import pytest
 from fmpy import extract
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from raw_host import ERROR, OK, WARNING, RawFMU, isolated, play_call_table
-from raw_host3 import RawFMU3
+from tests.helpers.raw_host import ERROR, OK, WARNING, RawFMU, isolated, play_call_table
+from tests.helpers.raw_host3 import RawFMU3
 
 FMUS = [fmu_key(m, k) for m, k in every_fmu(3)]
 STEP_FAILED = "StepMode after terminateSimulation"

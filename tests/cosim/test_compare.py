@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 COMPARE = str(Path(sys.executable).parent / "helifmu-compare")
 REF = REPO / "models" / "Helicopter_ref.csv"
 

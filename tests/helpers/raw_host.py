@@ -251,7 +251,7 @@ def in_new_process(function: str, *args, timeout: float = 120.0):
 
     module, name = function.split(":")
     args = tuple(str(a) if isinstance(a, Path) else a for a in args)
-    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parents[2])!r}); "
             f"from {module} import {name}; print(repr({name}(*{args!r})))")
     try:
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)

@@ -10,7 +10,7 @@ import pytest
 import sympy as sm
 import sympy.physics.mechanics as me
 
-from closed_form import closed_form_rhs
+from tests.helpers.closed_form import closed_form_rhs
 from helifmu.derivation.kane import derive
 from helifmu.coefficients import make_rhs
 

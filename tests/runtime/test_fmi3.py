@@ -14,11 +14,11 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 
-from conftest import REPO
+from tests.helpers import REPO
 from helifmu.paths import FMI_HEADERS
 from helifmu.fmi.catalog import every_fmu, fmu_key
 from helifmu.master import Master
-from reference import REFERENCE_INPUTS, REFERENCE_START
+from tests.helpers.reference import REFERENCE_INPUTS, REFERENCE_START
 
 FMI3 = [m.name for m, _ in every_fmu(3)]
 INPUT_TYPE = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]
@@ -123,7 +123,7 @@ def test_the_fmi3_loop_equals_the_fmi2_native_loop_to_round_off(built):
 def test_ecos_runs_the_fmi3_loop_as_the_project_master(built):
     """A master not built on fmpy (libecos, C++, FMI 3.0 through fmi4c) runs the FMI 3.0
     SSP: equal to helifmu-loop --ordering jacobi on it."""
-    from test_loop import H, NAMES, _ecos_run
+    from tests.cosim.test_loop import H, NAMES, _ecos_run
 
     ssp = built["fmi3/HelicopterLoop"]
     ours = Master(ssp, ordering="jacobi").run(stop_time=20.0)

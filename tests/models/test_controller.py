@@ -143,7 +143,7 @@ def test_every_fmu_validates_and_documents_every_variable(built, model):
 
 
 def test_controller_fmu_errors(controller_fmu):
-    from conftest import Instance
+    from tests.conftest import Instance
     c = Instance(controller_fmu)
     try:
         assert c.init_error(Kp_xy=-2.0).status == ERROR
@@ -161,7 +161,7 @@ def test_controller_fmu_errors(controller_fmu):
 
 
 def test_controller_fmu_state_replay(controller_fmu):
-    from conftest import Instance
+    from tests.conftest import Instance
     c = Instance(controller_fmu)
     try:
         c.init(q1_ref=0.5, q3=0.1)
@@ -181,7 +181,7 @@ def test_controller_fmu_state_replay(controller_fmu):
 
 
 def test_references_fmu_holds_rows(references_fmu):
-    from conftest import Instance
+    from tests.conftest import Instance
     r = Instance(references_fmu)
     try:
         r.init()
@@ -206,7 +206,7 @@ def test_bad_reference_csv_fails_the_build(tmp_path):
 
 
 def test_gains_are_tunable_during_the_simulation(controller_fmu):
-    from conftest import Instance
+    from tests.conftest import Instance
     c, twin = Instance(controller_fmu, name="tuned"), Instance(controller_fmu, name="twin")
     try:
         for inst in (c, twin):
@@ -231,7 +231,7 @@ def test_gains_are_tunable_during_the_simulation(controller_fmu):
 def _extreme_inputs(python_fmu, native_fmu, steps):
     import random
 
-    from conftest import Instance
+    from tests.conftest import Instance
     from fmpy.fmi1 import FMICallException
     from helifmu.variables import CONTROLLER
 
@@ -266,7 +266,7 @@ def test_both_controllers_saturate_every_input_alike(built):
     Python and the native Controller give the same commands to the last bit, all finite and
     inside their limits (the law saturates its inputs; the parameters are bounded by 1e9,
     a gain of 1e308 is refused by both)."""
-    from raw_host import isolated
+    from tests.helpers.raw_host import isolated
 
     rows, refused = isolated(_extreme_inputs, built["Controller"], built["native/Controller"], 300)
     for ours, theirs in rows:

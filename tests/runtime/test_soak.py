@@ -12,7 +12,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from raw_host import OK, RawFMU, in_new_process, isolated
+from tests.helpers.raw_host import OK, RawFMU, in_new_process, isolated
 
 KEYS = ["Helicopter", "native/Helicopter"]
 
@@ -100,7 +100,7 @@ def test_memory_stays_flat_over_instances_steps_and_states(built, key, tmp_path)
     leak). One leaked state a cycle would be 200 KiB, the 5-9 kB per instance that
     pythonfmu's library kept 3-5 MiB. benchmarks/soak.py runs the long version."""
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    growth = in_new_process("test_soak:_memory", str(built[key]), str(unzip), 600)
+    growth = in_new_process("tests.runtime.test_soak:_memory", str(built[key]), str(unzip), 600)
     assert growth < 128, f"{growth} KiB"
 
 
@@ -140,5 +140,5 @@ def test_memory_stays_flat_when_the_host_unloads_the_binary_each_time(built, key
     by less than 256 KiB. The Python FMU once compiled its bootstrap again at each load of
     its binary: 3.4 KiB a cycle, 2 MiB here (now the bootstrap lives in the interpreter)."""
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    growth = in_new_process("test_soak:_fmpy_cycles", str(built[key]), str(unzip), 1000, 600)
+    growth = in_new_process("tests.runtime.test_soak:_fmpy_cycles", str(built[key]), str(unzip), 1000, 600)
     assert growth < 256, f"{growth} KiB"

@@ -14,10 +14,10 @@ from fmpy import extract
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
-from raw_host3 import RawFMU3
-from test_adversarial import FMUS
-from test_fmi3_adversarial import FMUS as FMUS3
+from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
+from tests.helpers.raw_host3 import RawFMU3
+from tests.runtime.test_adversarial import FMUS
+from tests.runtime.test_fmi3_adversarial import FMUS as FMUS3
 
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10.0, 10.0),
                    st.sampled_from([0.0, -0.0, 1e308, -1e308, 1.7e308, 5e-324, 1e154, 1e9, 1e10]))

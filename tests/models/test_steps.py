@@ -11,7 +11,7 @@ import random
 
 import pytest
 
-from flight import fly, limits_kept, overshoot, settling_time, tilt, yaw_error
+from tests.helpers.flight import fly, limits_kept, overshoot, settling_time, tilt, yaw_error
 from helifmu.fmi.build import MISMATCHED
 from helifmu.variables import CONTROLLER, DEFAULTS
 
