@@ -1,9 +1,10 @@
-"""Test helpers for calling an FMU as an adversarial host would.
+"""Calling an FMU as an adversarial host would, for FMI 2.0 and 3.0 alike.
 
-:class:`RawFMU` loads an FMU's binary with ctypes and calls its FMI 2.0 functions directly:
-any argument (NULL pointers, foreign states, garbage bytes), every status returned, every
-log message recorded. :func:`isolated` runs a function in a forked child process, so that a
-crash or a hang fails the test that asked for it instead of killing pytest.
+:class:`RawFMU` calls an FMU's binary through the ctypes functions that fmpy loads and
+declares (fmpy.fmi2, fmpy.fmi3), without fmpy's status checks: any argument (NULL pointers,
+foreign states, garbage bytes), every status returned, every log message recorded.
+:func:`isolated` runs a function in a forked child process, so that a crash or a hang fails
+the test that asked for it instead of killing pytest.
 """
 from __future__ import annotations
 
@@ -14,73 +15,33 @@ import select
 import signal
 import time
 import traceback
-from ctypes import (CFUNCTYPE, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p)
+from ctypes import c_bool, c_double, c_size_t, c_uint32, c_void_p
 from pathlib import Path
+from types import SimpleNamespace
 
-from fmpy import read_model_description
-from fmpy.fmi2 import fmi2CallbackFunctions
+from fmpy import calloc, free, read_model_description
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 TERMINATED, LAST_SUCCESSFUL_TIME, DO_STEP_STATUS = 3, 2, 0  # fmi2StatusKind
 
-LOGGER = CFUNCTYPE(None, c_void_p, c_char_p, c_int, c_char_p, c_char_p)
-ALLOCATE = CFUNCTYPE(c_void_p, c_size_t, c_size_t)
-FREE = CFUNCTYPE(None, c_void_p)
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype, _libc.calloc.argtypes = c_void_p, [c_size_t, c_size_t]
-_libc.free.argtypes = [c_void_p]
-
-_SIGNATURES = {
-    "fmi2Instantiate": (c_void_p, [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int, c_int]),
-    "fmi2FreeInstance": (None, [c_void_p]),
-    "fmi2SetDebugLogging": (c_int, [c_void_p, c_int, c_size_t, c_void_p]),
-    "fmi2SetupExperiment": (c_int, [c_void_p, c_int, c_double, c_double, c_int, c_double]),
-    "fmi2EnterInitializationMode": (c_int, [c_void_p]),
-    "fmi2ExitInitializationMode": (c_int, [c_void_p]),
-    "fmi2Terminate": (c_int, [c_void_p]),
-    "fmi2Reset": (c_int, [c_void_p]),
-    "fmi2GetReal": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2SetReal": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2GetInteger": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2SetInteger": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2GetBoolean": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2SetBoolean": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2GetString": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2SetString": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2GetFMUstate": (c_int, [c_void_p, c_void_p]),
-    "fmi2SetFMUstate": (c_int, [c_void_p, c_void_p]),
-    "fmi2FreeFMUstate": (c_int, [c_void_p, c_void_p]),
-    "fmi2SerializedFMUstateSize": (c_int, [c_void_p, c_void_p, c_void_p]),
-    "fmi2SerializeFMUstate": (c_int, [c_void_p, c_void_p, c_void_p, c_size_t]),
-    "fmi2DeSerializeFMUstate": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p]),
-    "fmi2GetDirectionalDerivative": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p, c_size_t, c_void_p, c_void_p]),
-    "fmi2SetRealInputDerivatives": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p, c_void_p]),
-    "fmi2GetRealOutputDerivatives": (c_int, [c_void_p, c_void_p, c_size_t, c_void_p, c_void_p]),
-    "fmi2DoStep": (c_int, [c_void_p, c_double, c_double, c_int]),
-    "fmi2CancelStep": (c_int, [c_void_p]),
-    "fmi2GetStatus": (c_int, [c_void_p, c_int, c_void_p]),
-    "fmi2GetRealStatus": (c_int, [c_void_p, c_int, c_void_p]),
-    "fmi2GetIntegerStatus": (c_int, [c_void_p, c_int, c_void_p]),
-    "fmi2GetBooleanStatus": (c_int, [c_void_p, c_int, c_void_p]),
-    "fmi2GetStringStatus": (c_int, [c_void_p, c_int, c_void_p]),
-}
-#: Model Exchange's functions, where the FMU has them.
-_ME_SIGNATURES = {
-    "fmi2SetTime": (c_int, [c_void_p, c_double]),
-    "fmi2SetContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
-    "fmi2GetContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
-    "fmi2GetDerivatives": (c_int, [c_void_p, c_void_p, c_size_t]),
-    "fmi2GetEventIndicators": (c_int, [c_void_p, c_void_p, c_size_t]),
-    "fmi2GetNominalsOfContinuousStates": (c_int, [c_void_p, c_void_p, c_size_t]),
-    "fmi2EnterEventMode": (c_int, [c_void_p]),
-    "fmi2NewDiscreteStates": (c_int, [c_void_p, c_void_p]),
-    "fmi2EnterContinuousTimeMode": (c_int, [c_void_p]),
-    "fmi2CompletedIntegratorStep": (c_int, [c_void_p, c_int, c_void_p, c_void_p]),
-}
-
-
 #: The default of an argument of :meth:`RawFMU.instantiate` (None is NULL).
 DEFAULT = object()
+
+#: The functions that the two versions spell differently, by one name.
+SPELLING = {
+    2: dict(GetFMUState="fmi2GetFMUstate", FreeFMUState="fmi2FreeFMUstate",
+            SerializedFMUStateSize="fmi2SerializedFMUstateSize", SerializeFMUState="fmi2SerializeFMUstate",
+            DeserializeFMUState="fmi2DeSerializeFMUstate", GetFloat64="fmi2GetReal", SetFloat64="fmi2SetReal"),
+    3: dict(GetFMUState="fmi3GetFMUState", FreeFMUState="fmi3FreeFMUState",
+            SerializedFMUStateSize="fmi3SerializedFMUStateSize", SerializeFMUState="fmi3SerializeFMUState",
+            DeserializeFMUState="fmi3DeserializeFMUState", GetFloat64="fmi3GetFloat64", SetFloat64="fmi3SetFloat64"),
+}
+#: Where each version keeps its binaries, and fmpy's classes that declare its functions.
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+DECLARING = {2: (FMU2Slave, FMU2Model), 3: (FMU3Slave,)}
 
 
 def file_uri(path: Path) -> str:
@@ -88,8 +49,33 @@ def file_uri(path: Path) -> str:
     return Path(path).resolve().as_uri()
 
 
+def _vrs(values) -> ctypes.Array:
+    return (c_uint32 * len(values))(*values)
+
+
+def _doubles(values) -> ctypes.Array:
+    return (c_double * len(values))(*values)
+
+
+def _declared(md, unzip_dir: Path, version: int) -> SimpleNamespace:
+    """The FMU's FMI functions as fmpy loads and declares them (argtypes, restype); Model
+    Exchange's FMI 2.0 functions where the binary has them."""
+    name = md.coSimulation.modelIdentifier
+    library = str(unzip_dir / "binaries" / PLATFORM[version] / f"{name}.so")
+    functions = {}
+    for cls in DECLARING[version]:
+        try:
+            fmu = cls(guid=md.guid, unzipDirectory=str(unzip_dir), modelIdentifier=name, libraryPath=library)
+        except AttributeError:   # a Co-Simulation-only binary: no Model Exchange functions
+            continue
+        functions.update(fmu._functions)
+    return SimpleNamespace(**functions)
+
+
 class RawFMU:
-    """The binary of an extracted FMU, its functions callable with any arguments.
+    """The binary of an extracted FMU (FMI 2.0 or 3.0, from its modelDescription), its
+    functions callable with any arguments (``fmu.lib.fmi2...``, ``fmu.lib.fmi3...``), the
+    messages of its instances in :attr:`log`.
 
     Parameters
     ----------
@@ -101,40 +87,58 @@ class RawFMU:
 
     def __init__(self, fmu, unzip_dir):
         self.md = read_model_description(str(fmu))
+        self.version = int(self.md.fmiVersion[0])
         self.dir = Path(unzip_dir)
         self.name = self.md.coSimulation.modelIdentifier
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.lib = ctypes.CDLL(str(self.dir / "binaries" / "linux64" / f"{self.name}.so"))
-        for fn, (restype, argtypes) in _SIGNATURES.items():
-            f = getattr(self.lib, fn)
-            f.restype, f.argtypes = restype, argtypes
-        for fn, (restype, argtypes) in _ME_SIGNATURES.items():
-            f = getattr(self.lib, fn, None)
-            if f is not None:
-                f.restype, f.argtypes = restype, argtypes
+        self.lib = _declared(self.md, self.dir, self.version)
+        self.fn = {k: getattr(self.lib, v) for k, v in SPELLING[self.version].items()}
+        self.byte = self.fn["SerializeFMUState"].argtypes[2]._type_   # fmi2Byte (char), fmi3Byte (uint8)
         self.log: list[tuple[int, str]] = []
 
-        def logger(env, instance, status, category, message):
+        def log_message(env, *args):   # FMI 2.0: name, status, category, message; 3.0: status, category, message
+            status, message = (args[1], args[3]) if self.version == 2 else (args[0], args[2])
             self.log.append((status, (message or b"").decode("utf-8", "replace")))
 
-        self._keep = (LOGGER(logger), ALLOCATE(_libc.calloc), FREE(_libc.free))
+        self.logger = fmi2CallbackLoggerTYPE(log_message) if self.version == 2 else fmi3LogMessageCallback(log_message)
         self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = ctypes.cast(self._keep[0], type(self.callbacks.logger))
-        self.callbacks.allocateMemory = ctypes.cast(self._keep[1], type(self.callbacks.allocateMemory))
-        self.callbacks.freeMemory = ctypes.cast(self._keep[2], type(self.callbacks.freeMemory))
+        if self.version == 2:
+            self.raw_logger(self.logger)
+
+    def raw_logger(self, logger) -> None:
+        """FMI 2.0: *logger* (an fmi2CallbackLoggerTYPE, kept alive here) in the callbacks."""
+        self._logger = logger
+        self.callbacks.logger = logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
     def __getattr__(self, fn):
         return getattr(self.lib, fn)
 
-    def instantiate(self, name="raw", kind=1, guid=DEFAULT, resources=DEFAULT, callbacks=DEFAULT,
-                    logging=True):
-        """fmi2Instantiate: by default with the FMU's GUID, the extraction's resources URI and
-        recording callbacks; None passes NULL, a str is passed UTF-8 encoded."""
+    def instantiate(self, name="raw", kind=DEFAULT, guid=DEFAULT, resources=DEFAULT, callbacks=DEFAULT,
+                    logging=True, early_return=False, event_mode=False):
+        """fmi2Instantiate (*kind* 1 or 0), fmi3InstantiateCoSimulation (*kind* ``cs``) or
+        fmi3InstantiateModelExchange (``me``): by default Co-Simulation, with the FMU's GUID
+        (token), the extraction's resources URI (3.0: path) and recording callbacks (3.0: the
+        logger); None passes NULL, a str is passed UTF-8 encoded."""
         guid = self.md.guid if guid is DEFAULT else guid
-        resources = file_uri(self.dir / "resources") if resources is DEFAULT else resources
-        cb = ctypes.byref(self.callbacks) if callbacks is DEFAULT else callbacks
         encode = lambda s: s.encode() if isinstance(s, str) else s
-        return self.lib.fmi2Instantiate(encode(name), kind, encode(guid), encode(resources), cb, 0, int(logging))
+        if self.version == 2:
+            resources = file_uri(self.dir / "resources") if resources is DEFAULT else resources
+            cb = ctypes.byref(self.callbacks) if callbacks is DEFAULT else callbacks
+            return self.lib.fmi2Instantiate(encode(name), 1 if kind is DEFAULT else kind, encode(guid),
+                                            encode(resources), cb, 0, int(logging))
+        resources = str(self.dir / "resources") + "/" if resources is DEFAULT else resources
+        logger = self.logger if callbacks is DEFAULT else callbacks or fmi3LogMessageCallback()
+        args = [encode(s) for s in (name, guid, resources)]
+        if kind == "me":
+            return self.lib.fmi3InstantiateModelExchange(*args, False, logging, None, logger)
+        return self.lib.fmi3InstantiateCoSimulation(*args, False, logging, event_mode, early_return, None, 0, None,
+                                                    logger, fmi3IntermediateUpdateCallback())
+
+    def f(self, name: str):
+        """The function *name* of this FMU's version: ``f("DoStep")`` is fmi2DoStep or fmi3DoStep."""
+        return getattr(self.lib, f"fmi{self.version}{name}")
 
     def messages(self) -> str:
         return "\n".join(m for _, m in self.log)
@@ -144,50 +148,79 @@ class RawFMU:
 
     # convenience wrappers that return (status, values)
     def get(self, c, *names):
-        vrs = (c_uint * len(names))(*(self.vr[n] for n in names))
         out = (c_double * len(names))()
-        status = self.lib.fmi2GetReal(c, vrs, len(names), out)
-        return status, list(out)
+        n = (len(names),) if self.version == 3 else ()
+        return self.fn["GetFloat64"](c, _vrs([self.vr[k] for k in names]), len(names), out, *n), list(out)
 
     def set(self, c, **values):
-        vrs = (c_uint * len(values))(*(self.vr[n] for n in values))
-        vals = (c_double * len(values))(*values.values())
-        return self.lib.fmi2SetReal(c, vrs, len(values), vals)
+        n = (len(values),) if self.version == 3 else ()
+        return self.fn["SetFloat64"](c, _vrs([self.vr[k] for k in values]), len(values),
+                                     _doubles(list(values.values())), *n)
 
     def init(self, c, start=0.0, tolerance=None, **values):
-        """setupExperiment, set *values*, enter and exit initialization: the statuses."""
-        return [self.lib.fmi2SetupExperiment(c, tolerance is not None, tolerance or 0.0, start, 0, 0.0),
-                self.set(c, **values) if values else OK,
-                self.lib.fmi2EnterInitializationMode(c), self.lib.fmi2ExitInitializationMode(c)]
+        """FMI 2.0: setupExperiment, set *values*, enter and exit initialization; FMI 3.0: set
+        *values*, enter and exit initialization. The statuses."""
+        if self.version == 2:
+            return [self.lib.fmi2SetupExperiment(c, tolerance is not None, tolerance or 0.0, start, 0, 0.0),
+                    self.set(c, **values) if values else OK,
+                    self.lib.fmi2EnterInitializationMode(c), self.lib.fmi2ExitInitializationMode(c)]
+        return [self.set(c, **values) if values else OK,
+                self.lib.fmi3EnterInitializationMode(c, tolerance is not None, tolerance or 0.0, start, False, 0.0),
+                self.lib.fmi3ExitInitializationMode(c)]
+
+    def step(self, c, t, h):
+        """fmi3DoStep: (status, eventHandlingNeeded, terminateSimulation, earlyReturn,
+        lastSuccessfulTime); fmi2DoStep: its status."""
+        if self.version == 2:
+            return self.lib.fmi2DoStep(c, t, h, 1)
+        flags = [c_bool(True), c_bool(False), c_bool(True)]
+        reached = c_double(float("nan"))
+        status = self.lib.fmi3DoStep(c, t, h, True, *(ctypes.byref(f) for f in flags), ctypes.byref(reached))
+        return (status, *(f.value for f in flags), reached.value)
+
+    def do_step(self, c, t, h) -> int:
+        """A step from *t* of *h* (no earlier state kept): the status."""
+        return self.step(c, t, h) if self.version == 2 else self.step(c, t, h)[0]
 
     def get_state(self, c, state=None):
         p = c_void_p(state)
-        return self.lib.fmi2GetFMUstate(c, ctypes.byref(p)), p.value
+        return self.fn["GetFMUState"](c, ctypes.byref(p)), p.value
 
     def free_state(self, c, state):
         p = c_void_p(state)
-        return self.lib.fmi2FreeFMUstate(c, ctypes.byref(p)), p.value
+        return self.fn["FreeFMUState"](c, ctypes.byref(p)), p.value
 
     def serialize(self, c, state) -> tuple[int, bytes]:
         size = c_size_t()
-        status = self.lib.fmi2SerializedFMUstateSize(c, state, ctypes.byref(size))
+        status = self.fn["SerializedFMUStateSize"](c, state, ctypes.byref(size))
         if status != OK:
             return status, b""
-        buf = ctypes.create_string_buffer(size.value)
-        return self.lib.fmi2SerializeFMUstate(c, state, buf, size.value), buf.raw
+        buf = (self.byte * size.value)()
+        return self.fn["SerializeFMUState"](c, state, buf, size.value), bytes(buf)
 
     def deserialize(self, c, data: bytes, state=None):
         p = c_void_p(state)
-        buf = ctypes.create_string_buffer(data, len(data)) if data else None
-        return self.lib.fmi2DeSerializeFMUstate(c, buf, len(data), ctypes.byref(p)), p.value
+        buf = (self.byte * len(data)).from_buffer_copy(data) if data else None
+        return self.fn["DeserializeFMUState"](c, buf, len(data), ctypes.byref(p)), p.value
 
     def boolean_status(self, c, kind=TERMINATED):
-        out = c_int(-1)
+        """FMI 2.0's fmi2GetBooleanStatus: (status, value)."""
+        out = ctypes.c_int(-1)
         return self.lib.fmi2GetBooleanStatus(c, kind, ctypes.byref(out)), out.value
 
     def real_status(self, c, kind=LAST_SUCCESSFUL_TIME):
+        """FMI 2.0's fmi2GetRealStatus: (status, value)."""
         out = c_double(float("nan"))
         return self.lib.fmi2GetRealStatus(c, kind, ctypes.byref(out)), out.value
+
+    def partials(self, c, unknowns, knowns, seed, adjoint=False):
+        """fmi3GetDirectionalDerivative (or, *adjoint*, fmi3GetAdjointDerivative) of the
+        names *unknowns* by *knowns*: (status, sensitivity)."""
+        out = (c_double * (len(knowns) if adjoint else len(unknowns)))()
+        f = self.lib.fmi3GetAdjointDerivative if adjoint else self.lib.fmi3GetDirectionalDerivative
+        status = f(c, _vrs([self.vr[n] for n in unknowns]), len(unknowns), _vrs([self.vr[n] for n in knowns]),
+                   len(knowns), _doubles(seed), len(seed), out, len(out))
+        return status, list(out)
 
 
 class Crashed(AssertionError):

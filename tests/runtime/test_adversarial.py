@@ -1,8 +1,10 @@
-"""Every FMU of the project against an adversarial host: the FMI 2.0 call table, NULL and
-foreign pointers, bad resource locations, bad and foreign states, gaps in time, discarded
-steps. Each case runs in a forked child process (:func:`raw_host.isolated`): a crash or a
-hang fails the case instead of killing the test run. The answers are checked against the
-FMI 2.0 standard's own table (written out below), not against the runtime's masks.
+"""Every FMU of the project against an adversarial host, FMI 2.0 and 3.0 in one suite: the
+call tables of Co-Simulation and Model Exchange, what is not provided, NULL and foreign
+pointers, bad resource locations and tokens, bad and foreign states, gaps in time, a
+discarded (2.0) or refused (3.0) step and its roll-back, logging. Each case runs in a forked
+child process (:func:`raw_host.isolated`): a crash or a hang fails the case instead of
+killing the test run. The answers are checked against the standards' own tables (written
+out below, per version), not against the runtime's masks.
 """
 from __future__ import annotations
 
@@ -11,75 +13,158 @@ import math
 import os
 import shutil
 import struct
-from ctypes import byref, c_double, c_int, c_uint, c_void_p
-from pathlib import Path
+from ctypes import byref, c_bool, c_char_p, c_double, c_int, c_size_t, c_uint32
 
 import pytest
 from fmpy import extract, read_model_description
+from fmpy.fmi2 import fmi2EventInfo
+from fmpy.fmi3 import fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3UnlockPreemptionCallback
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
-from tests.helpers.raw_host import DISCARD, ERROR, OK, TERMINATED, RawFMU, file_uri, isolated, play_call_table
+from tests.helpers.raw_host import (DISCARD, ERROR, OK, TERMINATED, WARNING, Crashed, RawFMU, file_uri, isolated,
+                                    play_call_table)
 
-FMUS = [fmu_key(m, kind) for m, kind in every_fmu()]
-HELICOPTERS = [k for k in FMUS if k.endswith(("Helicopter", "HelicopterNE"))]
+FMUS = {v: [fmu_key(m, kind) for m, kind in every_fmu(v)] for v in (2, 3)}
+EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]
+HELICOPTERS = [k for k in FMUS[2] if k.endswith(("Helicopter", "HelicopterNE"))]
+
+# -- the tables of the standards, per version -------------------------------------------
 
 #: FMI 2.0 co-simulation: the states in which each function may be called (section 4.2.4).
-PHASES = ("Instantiated", "InitializationMode", "StepComplete", "StepFailed", "Terminated")
-EVERY = set(PHASES)
+PHASES2 = ("Instantiated", "InitializationMode", "StepComplete", "StepFailed", "Terminated")
+#: FMI 3.0 Co-Simulation: the Helicopter's refused step is StepMode to the standard
+#: (terminateSimulation = true asks the importer to end); the FMU refuses a further
+#: fmi3DoStep there (the same step cannot succeed).
+STEP_FAILED3 = "StepMode after terminateSimulation"
+PHASES3 = ("Instantiated", "InitializationMode", "StepMode", STEP_FAILED3, "Terminated")
 ALLOWED = {
-    "fmi2SetDebugLogging": EVERY,
-    "fmi2SetupExperiment": {"Instantiated"},
-    "fmi2EnterInitializationMode": {"Instantiated"},
-    "fmi2ExitInitializationMode": {"InitializationMode"},
-    "fmi2Terminate": {"StepComplete", "StepFailed"},
-    "fmi2Reset": EVERY,
-    "fmi2GetReal": {"InitializationMode", "StepComplete", "StepFailed", "Terminated"},
-    "fmi2SetReal": {"Instantiated", "InitializationMode", "StepComplete"},
-    "fmi2GetFMUstate": EVERY,
-    "fmi2SetFMUstate": EVERY,
-    "fmi2DoStep": {"StepComplete"},
-    "fmi2GetStatus": {"StepComplete", "StepFailed", "Terminated"},
-    "fmi2GetRealStatus": {"StepComplete", "StepFailed", "Terminated"},
-    "fmi2GetBooleanStatus": {"StepComplete", "StepFailed", "Terminated"},
+    2: {
+        "fmi2SetDebugLogging": set(PHASES2),
+        "fmi2SetupExperiment": {"Instantiated"},
+        "fmi2EnterInitializationMode": {"Instantiated"},
+        "fmi2ExitInitializationMode": {"InitializationMode"},
+        "fmi2Terminate": {"StepComplete", "StepFailed"},
+        "fmi2Reset": set(PHASES2),
+        "fmi2GetReal": {"InitializationMode", "StepComplete", "StepFailed", "Terminated"},
+        "fmi2SetReal": {"Instantiated", "InitializationMode", "StepComplete"},
+        "fmi2GetFMUstate": set(PHASES2),
+        "fmi2SetFMUstate": set(PHASES2),
+        "fmi2DoStep": {"StepComplete"},
+        "fmi2GetStatus": {"StepComplete", "StepFailed", "Terminated"},
+        "fmi2GetRealStatus": {"StepComplete", "StepFailed", "Terminated"},
+        "fmi2GetBooleanStatus": {"StepComplete", "StepFailed", "Terminated"},
+    },
+    3: {
+        "fmi3SetDebugLogging": set(PHASES3),
+        "fmi3EnterInitializationMode": {"Instantiated"},
+        "fmi3ExitInitializationMode": {"InitializationMode"},
+        "fmi3Terminate": {"StepMode", STEP_FAILED3},
+        "fmi3Reset": set(PHASES3),
+        "fmi3GetFloat64": set(PHASES3),
+        "fmi3SetFloat64": {"Instantiated", "InitializationMode", "StepMode", STEP_FAILED3},
+        "fmi3GetFMUState": set(PHASES3),
+        "fmi3SetFMUState": set(PHASES3),
+        "fmi3DoStep": {"StepMode"},
+        "fmi3EnterEventMode": set(),       # hasEventMode = false
+        "fmi3EnterStepMode": set(),
+        "fmi3UpdateDiscreteStates": set(),
+        "fmi3GetContinuousStateDerivatives": set(),   # Model Exchange only
+    },
 }
+PHASES = {2: PHASES2, 3: PHASES3}
+#: Where a step was refused, and the phase a good instance steps in.
+STEP_FAILED = {2: "StepFailed", 3: STEP_FAILED3}
+STEPPING = {2: "StepComplete", 3: "StepMode"}
+REFUSALS = {2: ("{function}: not allowed in state {phase}",),
+            3: ("{function}: not allowed in state {phase}", "{function}: the instance is Co-Simulation")}
+#: What a refused step returns: FMI 2.0 fmi2Discard; FMI 3.0 fmi3Warning, eventHandlingNeeded
+#: false, terminateSimulation true.
+REFUSED_STEP = {2: DISCARD, 3: (WARNING, False, True)}
+
+#: Model Exchange: the states in which each function may be called (FMI 2.0 section 3.2.3,
+#: FMI 3.0 section 3.2).
+ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
+ME_ALLOWED = {
+    2: {
+        "fmi2SetTime": {"ContinuousTimeMode"},   # in Event Mode only without continuous states (condition 8)
+        "fmi2SetContinuousStates": {"ContinuousTimeMode"},
+        "fmi2GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi2GetDerivatives": {"EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi2GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi2GetNominalsOfContinuousStates": {"Instantiated", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi2EnterEventMode": {"EventMode", "ContinuousTimeMode"},
+        "fmi2NewDiscreteStates": {"EventMode"},
+        "fmi2EnterContinuousTimeMode": {"EventMode"},
+        "fmi2CompletedIntegratorStep": {"ContinuousTimeMode"},
+        "fmi2Terminate": {"EventMode", "ContinuousTimeMode"},
+        "fmi2DoStep": set(),
+    },
+    3: {
+        "fmi3SetTime": {"ContinuousTimeMode"},          # section 3.2.1
+        "fmi3SetContinuousStates": {"ContinuousTimeMode"},
+        "fmi3GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi3GetContinuousStateDerivatives": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi3GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi3GetNominalsOfContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode",
+                                              "Terminated"},
+        "fmi3EnterEventMode": {"ContinuousTimeMode"},   # (and Step Mode with eventModeUsed)
+        "fmi3UpdateDiscreteStates": {"EventMode"},
+        "fmi3EnterContinuousTimeMode": {"EventMode"},
+        "fmi3CompletedIntegratorStep": {"ContinuousTimeMode"},
+        "fmi3GetDirectionalDerivative": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi3GetAdjointDerivative": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+        "fmi3Terminate": {"EventMode", "ContinuousTimeMode"},
+        "fmi3DoStep": set(),
+    },
+}
+ME = [(2, "native/Helicopter"), (3, "fmi3/Helicopter")]
+ME_KIND = {2: 0, 3: "me"}
 
 
 @pytest.fixture(scope="session")
 def unzipped(built, tmp_path_factory):
     root = tmp_path_factory.mktemp("adversarial")
-    return {key: extract(str(built[key]), unzipdir=str(root / key.replace("/", "_"))) for key in FMUS}
+    return {key: extract(str(built[key]), unzipdir=str(root / key.replace("/", "_"))) for _, key in EVERY}
 
 
-def _raw(built, unzipped, key) -> RawFMU:
-    return RawFMU(built[key], unzipped[key])
+def _enter_initialization(fmu: RawFMU, c) -> int:
+    if fmu.version == 2:
+        return fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) or fmu.lib.fmi2EnterInitializationMode(c)
+    return fmu.lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0)
+
+
+def _initialized(fmu: RawFMU) -> list:
+    """What :meth:`RawFMU.init` returns when every call succeeds."""
+    return [OK] * (4 if fmu.version == 2 else 3)
 
 
 def _into(fmu: RawFMU, phase: str):
-    """A new instance in *phase*."""
+    """A new Co-Simulation instance in *phase*."""
     c = fmu.instantiate()
     assert c, fmu.messages()
     if phase == "Instantiated":
         return c
     if phase == "InitializationMode":
-        assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
-        assert fmu.lib.fmi2EnterInitializationMode(c) == OK
+        assert _enter_initialization(fmu, c) == OK
         return c
-    values = dict(q5=1.5707, u5=1.0) if phase == "StepFailed" else {}
-    assert fmu.init(c, **values) == [OK] * 4, fmu.messages()
-    if phase == "StepFailed":
-        assert fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == DISCARD, fmu.messages()
+    failed = phase == STEP_FAILED[fmu.version]
+    values = dict(q5=1.5707, u5=1.0) if failed else {}
+    assert fmu.init(c, **values) == _initialized(fmu), fmu.messages()
+    if failed:
+        got = fmu.step(c, 0.0, 0.01)
+        assert (got if fmu.version == 2 else got[:3]) == REFUSED_STEP[fmu.version], fmu.messages()
     if phase == "Terminated":
-        assert fmu.lib.fmi2Terminate(c) == OK
+        assert fmu.f("Terminate")(c) == OK
     return c
 
 
 def _call(fmu: RawFMU, c, function: str, state=None) -> int:
-    """*function* with valid arguments."""
-    lib, out, status = fmu.lib, c_double(), c_int()
-    vr = (c_uint * 1)(next(v.valueReference for v in fmu.md.modelVariables
-                          if v.causality in ("input", "output")))
-    value = (c_double * 1)(1.0)
+    """*function* (of either version) with valid arguments."""
+    lib = fmu.lib
+    vr = (c_uint32 * 1)(next(v.valueReference for v in fmu.md.modelVariables if v.causality in ("input", "output")))
     inputs = [v.name for v in fmu.md.modelVariables if v.causality == "input"]
+    value, status, out = (c_double * 1)(1.0), c_int(), c_double()
+    flags, x = [c_bool() for _ in range(5)], (c_double * 16)()
     return {
         "fmi2SetDebugLogging": lambda: lib.fmi2SetDebugLogging(c, 1, 0, None),
         "fmi2SetupExperiment": lambda: lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
@@ -95,183 +180,314 @@ def _call(fmu: RawFMU, c, function: str, state=None) -> int:
         "fmi2GetStatus": lambda: lib.fmi2GetStatus(c, 0, byref(status)),
         "fmi2GetRealStatus": lambda: lib.fmi2GetRealStatus(c, 2, byref(out)),
         "fmi2GetBooleanStatus": lambda: lib.fmi2GetBooleanStatus(c, TERMINATED, byref(status)),
+        "fmi3SetDebugLogging": lambda: lib.fmi3SetDebugLogging(c, True, 0, None),
+        "fmi3EnterInitializationMode": lambda: lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0),
+        "fmi3ExitInitializationMode": lambda: lib.fmi3ExitInitializationMode(c),
+        "fmi3Terminate": lambda: lib.fmi3Terminate(c),
+        "fmi3Reset": lambda: lib.fmi3Reset(c),
+        "fmi3GetFloat64": lambda: lib.fmi3GetFloat64(c, vr, 1, x, 1),
+        "fmi3SetFloat64": lambda: fmu.set(c, **{inputs[0]: 1.0}) if inputs else lib.fmi3SetFloat64(c, vr, 1, x, 1),
+        "fmi3GetFMUState": lambda: fmu.get_state(c)[0],
+        "fmi3SetFMUState": lambda: lib.fmi3SetFMUState(c, state),
+        "fmi3DoStep": lambda: fmu.step(c, 0.0, 0.01)[0],
+        "fmi3EnterEventMode": lambda: lib.fmi3EnterEventMode(c),
+        "fmi3EnterStepMode": lambda: lib.fmi3EnterStepMode(c),
+        "fmi3UpdateDiscreteStates": lambda: lib.fmi3UpdateDiscreteStates(c, *(byref(f) for f in flags), byref(out)),
+        "fmi3GetContinuousStateDerivatives": lambda: lib.fmi3GetContinuousStateDerivatives(c, x, 13),
     }[function]()
 
 
 def _call_table(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    phases = PHASES if fmu.name == "Helicopter" or fmu.name == "HelicopterNE" else \
-        [p for p in PHASES if p != "StepFailed"]   # only the Helicopter can discard a step
+    v = fmu.version
+    phases = PHASES[v] if fmu.name in ("Helicopter", "HelicopterNE") else \
+        [p for p in PHASES[v] if p != STEP_FAILED[v]]   # only the Helicopter can discard a step
 
     def recover(c, function, phase):   # refused or not, the instance goes on: reset, initialize, step
-        assert fmu.lib.fmi2Reset(c) == OK, (function, phase, fmu.messages())
-        assert fmu.init(c) == [OK] * 4 and fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == OK, (function, phase)
-        fmu.lib.fmi2FreeInstance(c)
+        assert fmu.f("Reset")(c) == OK, (function, phase, fmu.messages())
+        assert fmu.init(c) == _initialized(fmu), (function, phase)
+        stepped = fmu.step(c, 0.0, 0.01)
+        assert (stepped == OK if v == 2 else stepped[:3] == (OK, False, False)), (function, phase)
+        fmu.f("FreeInstance")(c)
 
-    return play_call_table(fmu, ALLOWED, phases, lambda phase: _into(fmu, phase),
-                           lambda c, function, state: _call(fmu, c, function, state), recover)
+    return play_call_table(fmu, ALLOWED[v], phases, lambda phase: _into(fmu, phase),
+                           lambda c, function, state: _call(fmu, c, function, state), recover, refusals=REFUSALS[v])
 
 
-@pytest.mark.parametrize("key", FMUS)
-def test_the_fmi2_call_table(built, unzipped, key):
-    """Every function of the table in every phase: refused with fmi2Error and a message
-    naming the function and the phase exactly where FMI 2.0 does not allow it."""
+@pytest.mark.parametrize("version, key", EVERY)
+def test_the_call_table(built, unzipped, version, key):
+    """Every function of the version's table in every phase: refused with an Error status
+    and a message naming the function and the phase exactly where the standard (or the
+    FMU's capabilities: no event mode in FMI 3.0 Co-Simulation) does not allow it."""
     assert isolated(_call_table, built[key], unzipped[key]) == []
+
+
+def _me_into(fmu: RawFMU, phase: str):
+    c = fmu.instantiate(kind=ME_KIND[fmu.version])
+    assert c, fmu.messages()
+    if phase == "Instantiated":
+        return c
+    assert _enter_initialization(fmu, c) == OK
+    if phase == "InitializationMode":
+        return c
+    assert fmu.f("ExitInitializationMode")(c) == OK
+    if phase == "ContinuousTimeMode":
+        assert fmu.f("EnterContinuousTimeMode")(c) == OK
+    if phase == "Terminated":
+        assert fmu.f("Terminate")(c) == OK
+    return c
+
+
+def _me_call(fmu: RawFMU, c, function: str) -> int:
+    n = 13 if fmu.version == 3 else fmu.md.numberOfContinuousStates
+    x = (c_double * n)(*[0.0] * n)
+    two = (c_int(), c_int()) if fmu.version == 2 else (c_bool(), c_bool())
+    flags, t = [c_bool() for _ in range(5)], c_double()
+    lib = fmu.lib
+    return {
+        "fmi2SetTime": lambda: lib.fmi2SetTime(c, 0.0),
+        "fmi2SetContinuousStates": lambda: lib.fmi2SetContinuousStates(c, x, n),
+        "fmi2GetContinuousStates": lambda: lib.fmi2GetContinuousStates(c, x, n),
+        "fmi2GetDerivatives": lambda: lib.fmi2GetDerivatives(c, x, n),
+        "fmi2GetEventIndicators": lambda: lib.fmi2GetEventIndicators(c, None, 0),
+        "fmi2GetNominalsOfContinuousStates": lambda: lib.fmi2GetNominalsOfContinuousStates(c, x, n),
+        "fmi2EnterEventMode": lambda: lib.fmi2EnterEventMode(c),
+        "fmi2NewDiscreteStates": lambda: lib.fmi2NewDiscreteStates(c, byref(fmi2EventInfo())),
+        "fmi2EnterContinuousTimeMode": lambda: lib.fmi2EnterContinuousTimeMode(c),
+        "fmi2CompletedIntegratorStep": lambda: lib.fmi2CompletedIntegratorStep(c, 1, *(byref(f) for f in two)),
+        "fmi2Terminate": lambda: lib.fmi2Terminate(c),
+        "fmi2DoStep": lambda: lib.fmi2DoStep(c, 0.0, 0.01, 1),
+        "fmi3SetTime": lambda: lib.fmi3SetTime(c, 0.0),
+        "fmi3SetContinuousStates": lambda: lib.fmi3SetContinuousStates(c, x, n),
+        "fmi3GetContinuousStates": lambda: lib.fmi3GetContinuousStates(c, x, n),
+        "fmi3GetContinuousStateDerivatives": lambda: lib.fmi3GetContinuousStateDerivatives(c, x, n),
+        "fmi3GetEventIndicators": lambda: lib.fmi3GetEventIndicators(c, None, 0),
+        "fmi3GetNominalsOfContinuousStates": lambda: lib.fmi3GetNominalsOfContinuousStates(c, x, n),
+        "fmi3EnterEventMode": lambda: lib.fmi3EnterEventMode(c),
+        "fmi3UpdateDiscreteStates": lambda: lib.fmi3UpdateDiscreteStates(c, *(byref(f) for f in flags), byref(t)),
+        "fmi3EnterContinuousTimeMode": lambda: lib.fmi3EnterContinuousTimeMode(c),
+        "fmi3CompletedIntegratorStep": lambda: lib.fmi3CompletedIntegratorStep(c, True, *(byref(f) for f in two)),
+        "fmi3GetDirectionalDerivative": lambda: fmu.partials(c, ["der(u4)"], ["q4"], [1.0])[0],
+        "fmi3GetAdjointDerivative": lambda: fmu.partials(c, ["der(u4)"], ["q4"], [1.0], adjoint=True)[0],
+        "fmi3Terminate": lambda: lib.fmi3Terminate(c),
+        "fmi3DoStep": lambda: fmu.step(c, 0.0, 0.01)[0],
+    }[function]()
+
+
+def _me_call_table(fmu_file, unzip_dir):
+    fmu = RawFMU(fmu_file, unzip_dir)
+
+    def recover(c, function, phase):
+        assert fmu.f("Reset")(c) == OK
+        fmu.f("FreeInstance")(c)
+
+    return play_call_table(fmu, ME_ALLOWED[fmu.version], ME_PHASES, lambda phase: _me_into(fmu, phase),
+                           lambda c, function, state: _me_call(fmu, c, function), recover, strict=True)
+
+
+@pytest.mark.parametrize("version, key", ME)
+def test_the_model_exchange_call_table(built, unzipped, version, key):
+    """The Model Exchange instance of the Helicopter against the version's table: every
+    function allowed exactly where the standard allows it (at a level state, where every
+    call succeeds), refused with a message elsewhere; no co-simulation step in Model
+    Exchange."""
+    assert isolated(_me_call_table, built[key], unzipped[key]) == []
+
+
+def _not_provided_calls(fmu: RawFMU, c) -> list:
+    """The functions the FMU does not provide, and arguments it cannot take, of its version:
+    each an Error with a message."""
+    lib, vr = fmu.lib, (c_uint32 * 1)(0)
+    if fmu.version == 2:
+        return [lambda: lib.fmi2CancelStep(c),
+                lambda: lib.fmi2GetDirectionalDerivative(c, None, 0, None, 0, None, None),
+                lambda: lib.fmi2SetRealInputDerivatives(c, None, 0, None, None),
+                lambda: lib.fmi2GetRealOutputDerivatives(c, None, 0, None, None),
+                lambda: lib.fmi2GetIntegerStatus(c, 0, byref(c_int())),
+                lambda: lib.fmi2GetStringStatus(c, 0, byref(c_char_p())),
+                lambda: lib.fmi2GetInteger(c, vr, 1, (c_int * 1)()),
+                lambda: lib.fmi2SetBoolean(c, vr, 1, (c_int * 1)())]
+    out = (c_double * 2)()
+    first = fmu.md.modelVariables[0].name
+    return [lambda: lib.fmi3EnterConfigurationMode(c), lambda: lib.fmi3EvaluateDiscreteStates(c),
+            lambda: lib.fmi3GetOutputDerivatives(c, vr, 1, (ctypes.c_int32 * 1)(1), out, 1),
+            lambda: lib.fmi3ActivateModelPartition(c, 0, 0.0),
+            lambda: lib.fmi3GetInt32(c, vr, 1, (ctypes.c_int32 * 1)(), 1),
+            lambda: lib.fmi3SetBoolean(c, vr, 1, (c_bool * 1)(), 1),
+            lambda: lib.fmi3GetClock(c, vr, 1, (c_bool * 1)()),
+            lambda: fmu.partials(c, [first], [first], [1.0])[0],
+            lambda: lib.fmi3GetFloat64(c, vr, 1, out, 2),             # nValues for a scalar
+            lambda: lib.fmi3SetFloat64(c, vr, 1, out, 0)]
+
+
+def _null_calls(fmu: RawFMU, c) -> list:
+    """NULL instead of the instance (no message possible), and NULL arrays and flags: each
+    ``(call, whether the log must say "must not be NULL")``."""
+    lib = fmu.lib
+    if fmu.version == 2:
+        return [(lambda: lib.fmi2DoStep(None, 0.0, 0.01, 1), False),
+                (lambda: lib.fmi2GetReal(c, None, 3, None), True),
+                (lambda: lib.fmi2SetReal(c, None, 1, None), True),
+                (lambda: lib.fmi2GetBooleanStatus(c, TERMINATED, None), True)]
+    flags = [c_bool() for _ in range(3)]
+    return [(lambda: lib.fmi3DoStep(None, 0.0, 0.01, True, *(byref(f) for f in flags), byref(c_double())), False),
+            (lambda: lib.fmi3DoStep(c, 0.0, 0.01, True, None, byref(flags[1]), byref(flags[2]), byref(c_double())),
+             True),
+            (lambda: lib.fmi3GetFloat64(c, None, 3, None, 3), True),
+            (lambda: lib.fmi3SetFloat64(c, None, 1, None, 1), True),
+            (lambda: lib.fmi3GetNumberOfContinuousStates(c, None), True)]
 
 
 def _not_provided(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    c = _into(fmu, "StepComplete")
+    c = _into(fmu, STEPPING[fmu.version])
     out = []
-    for call in (lambda: fmu.lib.fmi2CancelStep(c),
-                 lambda: fmu.lib.fmi2GetDirectionalDerivative(c, None, 0, None, 0, None, None),
-                 lambda: fmu.lib.fmi2SetRealInputDerivatives(c, None, 0, None, None),
-                 lambda: fmu.lib.fmi2GetRealOutputDerivatives(c, None, 0, None, None),
-                 lambda: fmu.lib.fmi2GetIntegerStatus(c, 0, byref(c_int())),
-                 lambda: fmu.lib.fmi2GetStringStatus(c, 0, byref(c_void_p())),
-                 lambda: fmu.lib.fmi2GetInteger(c, (c_uint * 1)(0), 1, (c_int * 1)()),
-                 lambda: fmu.lib.fmi2SetBoolean(c, (c_uint * 1)(0), 1, (c_int * 1)())):
+    for call in _not_provided_calls(fmu, c):
         fmu.log.clear()
         out.append((call(), bool(fmu.messages())))
-    # NULL instead of the instance, and NULL arrays: fmi2Error, nothing read
-    out.append((fmu.lib.fmi2DoStep(None, 0.0, 0.01, 1), True))
-    out.append((fmu.lib.fmi2GetReal(c, None, 3, None), "must not be NULL" in fmu.last()))
-    out.append((fmu.lib.fmi2SetReal(c, None, 1, None), "must not be NULL" in fmu.last()))
-    out.append((fmu.lib.fmi2GetBooleanStatus(c, TERMINATED, None), "must not be NULL" in fmu.last()))
-    fmu.lib.fmi2FreeInstance(None)
-    fmu.lib.fmi2FreeInstance(c)
-    return out
+    for call, says_null in _null_calls(fmu, c):
+        got = call()   # FMI 2.0: the last message; FMI 3.0: any since the first of these calls
+        out.append((got, "must not be NULL" in (fmu.last() if fmu.version == 2 else fmu.messages()) if says_null
+                    else True))
+    fmu.f("FreeInstance")(None)
+    counts = None
+    if fmu.version == 3:
+        n = c_size_t()
+        counts = fmu.lib.fmi3GetNumberOfContinuousStates(c, byref(n)), n.value
+    fmu.f("FreeInstance")(c)
+    return out, counts
 
 
-@pytest.mark.parametrize("key", FMUS)
-def test_what_is_not_provided_and_null_arguments_are_errors(built, unzipped, key):
-    assert isolated(_not_provided, built[key], unzipped[key]) == [(ERROR, True)] * 12
+@pytest.mark.parametrize("version, key", EVERY)
+def test_what_is_not_provided_and_null_arguments_are_errors(built, unzipped, version, key):
+    got, counts = isolated(_not_provided, built[key], unzipped[key])
+    assert got == [(ERROR, True)] * (12 if version == 2 else 15)
+    if version == 3:
+        assert counts == (OK, 13 if key == "fmi3/Helicopter" else 0)
 
 
 def _value_references(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    c = _into(fmu, "StepComplete")
-    n = len(fmu.md.modelVariables)
+    c = _into(fmu, STEPPING[fmu.version])
+    n = len(fmu.md.modelVariables)          # FMI 3.0: the table and time, time's is n - 1
+    m = (1,) if fmu.version == 3 else ()    # FMI 3.0: nValues
     out = (c_double * 2)(7.0, 7.0)
     got = []
     for vr in (n, 2 ** 32 - 1, 2 ** 31):
-        got.append(fmu.lib.fmi2GetReal(c, (c_uint * 2)(0, vr), 2, out))
-        got.append(fmu.lib.fmi2SetReal(c, (c_uint * 1)(vr), 1, (c_double * 1)(1.0)))
+        got.append(fmu.fn["GetFloat64"](c, (c_uint32 * 2)(0, vr), 2, out, *(2 * k for k in m)))
+        got.append(fmu.fn["SetFloat64"](c, (c_uint32 * 1)(vr), 1, (c_double * 1)(1.0), *m))
     got.append(list(out) == [7.0, 7.0])  # nothing was written before the refusal
     got.append(all(str(vr) in fmu.messages() for vr in (n, 2 ** 32 - 1)))
-    fmu.lib.fmi2FreeInstance(c)
+    if fmu.version == 3:
+        got.append(fmu.lib.fmi3SetFloat64(c, (c_uint32 * 1)(n - 1), 1, (c_double * 1)(5.0), 1))   # time
+        got.append("time is the independent variable" in fmu.messages())
+        assert fmu.step(c, 0.0, 0.25)[0] == OK
+        got.append(fmu.get(c, "time"))
+    fmu.f("FreeInstance")(c)
     return got
 
 
-@pytest.mark.parametrize("key", FMUS)
-def test_value_references_out_of_range_are_refused(built, unzipped, key):
-    assert isolated(_value_references, built[key], unzipped[key]) == [ERROR] * 6 + [True, True]
+@pytest.mark.parametrize("version, key", EVERY)
+def test_value_references_out_of_range_are_refused(built, unzipped, version, key):
+    """Out-of-range value references: Error, nothing written, the references in the
+    message; FMI 3.0: time cannot be set, and is the FMU's time after a step."""
+    time = [ERROR, True, (OK, [0.25])] if version == 3 else []
+    assert isolated(_value_references, built[key], unzipped[key]) == [ERROR] * 6 + [True, True] + time
+
+
+def _resources(fmu: RawFMU, unzip_dir, workdir) -> dict:
+    """The resource locations to try, by label: FMI 2.0 file URIs of RFC 8089 and what is
+    not one (the FMU copied where a URI needs percent-encoding: non-ASCII, '#', '%', a
+    space); FMI 3.0 paths."""
+    if fmu.version == 3:
+        return {"resources": str(fmu.dir / "resources") + "/", "NULL resources": None,
+                "odd resources": str(workdir) + "/Jürgen #1 %41 x/"}
+    odd = os.path.join(workdir, "Jürgen #1 %41 x")
+    shutil.copytree(unzip_dir, odd)
+    uri = file_uri(os.path.join(odd, "resources"))
+    path = uri[len("file://"):]
+    return {"percent-encoded": uri, "file:/path": "file:" + path, "file://localhost/path": "file://localhost" + path,
+            "trailing slash": uri + "/", "plain path": os.path.join(odd, "resources"), "NULL": None,
+            "remote host": "file://elsewhere" + path, "http": "http://example.invalid/resources",
+            "bad percent": uri + "%zz", "missing folder": file_uri(os.path.join(workdir, "nowhere"))}
 
 
 def _instantiate_cases(fmu_file, unzip_dir, workdir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    python = fmu.md.generationTool.endswith("Python model)")
     results = {}
 
     def attempt(label, **kw):
+        """Instantiate, initialize and (FMI 2.0 always, else in Co-Simulation) step:
+        (it all worked, it was instantiated, the messages)."""
         fmu.log.clear()
         c = fmu.instantiate(**kw)
-        ok = bool(c) and fmu.init(c) == [OK] * 4 and fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == OK
+        ok = bool(c) and fmu.init(c) == _initialized(fmu)
+        if c and (fmu.version == 2 or kw.get("kind") != "me"):
+            ok = ok and fmu.do_step(c, 0.0, 0.01) == OK
         if c:
-            fmu.lib.fmi2FreeInstance(c)
-        results[label] = (ok, fmu.messages())
-        results[label + " instantiated"] = bool(c)
+            fmu.f("FreeInstance")(c)
+        results[label] = (ok, bool(c), fmu.messages())
 
-    # the FMU copied where a URI needs percent-encoding: non-ASCII, '#', '%', a space
-    odd = Path(workdir) / "Jürgen #1 %41 x"
-    shutil.copytree(unzip_dir, odd)
-    resources = odd / "resources"
-    attempt("percent-encoded", resources=file_uri(resources))
-    attempt("file:/path", resources="file:" + file_uri(resources)[len("file://"):])
-    attempt("file://localhost/path", resources="file://localhost" + file_uri(resources)[len("file://"):])
-    attempt("trailing slash", resources=file_uri(resources) + "/")
-    attempt("plain path", resources=str(resources))
-    attempt("NULL", resources=None)
-    attempt("remote host", resources="file://elsewhere" + file_uri(resources)[len("file://"):])
-    attempt("http", resources="http://example.invalid/resources")
-    attempt("bad percent", resources=file_uri(resources) + "%zz")
-    attempt("missing folder", resources=file_uri(Path(workdir) / "nowhere"))
-    attempt("wrong GUID", guid="{not-the-guid}")
+    for label, resources in _resources(fmu, unzip_dir, workdir).items():
+        attempt(label, resources=resources)
+    attempt("wrong GUID", guid=TOKEN[fmu.version][0])
     attempt("NULL GUID", guid=None)
-    attempt("model exchange", kind=0)
+    attempt("model exchange", kind=ME_KIND[fmu.version])
     attempt("NULL callbacks", callbacks=None)
-    attempt("NULL name", name=None)
-    return python, results
-
-
-@pytest.mark.parametrize("key", FMUS)
-def test_instantiate_with_any_location_guid_or_type(built, unzipped, key, tmp_path):
-    """Valid file URIs of RFC 8089 all work (percent-encoded UTF-8, '#', '%' included); the
-    rest is refused with a message (NULL, no message possible, for NULL callbacks); nothing
-    crashes. A native FMU does not need its resources folder, a Python one does."""
-    python, r = isolated(_instantiate_cases, built[key], unzipped[key], str(tmp_path))
-    for label in ("percent-encoded", "file:/path", "file://localhost/path", "trailing slash", "plain path"):
-        assert r[label][0], (label, r[label][1])
-    assert not r["NULL name instantiated"] and "instanceName is NULL" in r["NULL name"][1]   # FMI 3.0 2.3.1
-    for label, words in (("wrong GUID", "is not the GUID of this FMU"), ("NULL GUID", "fmuGUID = NULL")):
-        assert not r[label][0] and words in r[label][1], (label, r[label])
-    if read_model_description(str(built[key])).modelExchange:   # Model Exchange too: no co-simulation step
-        assert r["model exchange instantiated"] and "fmi2DoStep: the instance is" not in r["model exchange"][1]
-        assert "fmi2DoStep: not allowed in state EventMode" in r["model exchange"][1]
+    if fmu.version == 2:
+        attempt("NULL name", name=None)
     else:
-        assert not r["model exchange instantiated"] and "Co-Simulation FMU only" in r["model exchange"][1]
-    assert r["NULL callbacks"] == (False, "")
+        fmu.log.clear()
+        c = fmu.lib.fmi3InstantiateScheduledExecution(b"se", fmu.md.guid.encode(), None, False, True, None,
+                                                      fmu.logger, fmi3ClockUpdateCallback(),
+                                                      fmi3LockPreemptionCallback(), fmi3UnlockPreemptionCallback())
+        results["scheduled execution"] = (False, bool(c), fmu.messages())
+    return fmu.md.generationTool.endswith("Python model)"), results
+
+
+#: What a refused token says, by version.
+TOKEN = {2: ("{not-the-guid}", "is not the GUID of this FMU", "fmuGUID = NULL"),
+         3: ("{not-the-token}", "instantiationToken = {not-the-token} is not the instantiation token of this FMU",
+             "instantiationToken = NULL")}
+
+
+@pytest.mark.parametrize("version, key", EVERY)
+def test_instantiate_with_any_location_token_or_interface(built, unzipped, version, key, tmp_path):
+    """FMI 2.0: valid file URIs of RFC 8089 all work (percent-encoded UTF-8, '#', '%'
+    included), the rest is refused with a message by a Python FMU (a native one reads
+    nothing from its resources); NULL callbacks: NULL, no message possible. FMI 3.0: any
+    resources path works for the native FMUs, no logger is no crash; Scheduled Execution
+    is refused with a message. Both: a wrong or NULL token, Model Exchange of a
+    Co-Simulation-only FMU are refused with a message; nothing crashes."""
+    python, r = isolated(_instantiate_cases, built[key], unzipped[key], str(tmp_path))
+    _, wrong, null = TOKEN[version]
+    assert r["wrong GUID"][:2] == (False, False) and wrong in r["wrong GUID"][2], r["wrong GUID"]
+    assert not r["NULL GUID"][0] and not r["NULL GUID"][1] and null in r["NULL GUID"][2], r["NULL GUID"]
+    me = (read_model_description(built[key]).modelExchange is not None) if version == 2 else key == "fmi3/Helicopter"
+    if me and version == 2:   # Model Exchange too: no co-simulation step
+        assert r["model exchange"][1] and "fmi2DoStep: the instance is" not in r["model exchange"][2]
+        assert "fmi2DoStep: not allowed in state EventMode" in r["model exchange"][2]
+    elif me:
+        assert r["model exchange"][:2] == (True, True)
+    else:
+        assert not r["model exchange"][1] and "Co-Simulation FMU only" in r["model exchange"][2]
+    if version == 3:
+        for label in ("resources", "NULL resources", "odd resources", "NULL callbacks"):
+            assert r[label][0], (label, r[label])
+        assert not r["scheduled execution"][1] and "does not provide Scheduled Execution" in \
+            r["scheduled execution"][2]
+        return
+    for label in ("percent-encoded", "file:/path", "file://localhost/path", "trailing slash", "plain path"):
+        assert r[label][0], (label, r[label][2])
+    assert not r["NULL name"][1] and "instanceName is NULL" in r["NULL name"][2]   # FMI 3.0 2.3.1
+    assert r["NULL callbacks"][0::2] == (False, "")
     for label, words in (("NULL", "fmuResourceLocation is NULL"), ("remote host", "names the host elsewhere"),
                          ("http", "is not a file: URI"), ("bad percent", "not a percent-encoded byte"),
                          ("missing folder", "does not exist")):
         if python:
-            assert not r[label][0] and words in r[label][1], (label, r[label])
+            assert not r[label][0] and words in r[label][2], (label, r[label])
         else:
             assert r[label][0], (label, r[label])   # the native FMU reads nothing from there
-
-
-def _states(fmu_file, unzip_dir, other_file, other_dir):
-    fmu, other = RawFMU(fmu_file, unzip_dir), RawFMU(other_file, other_dir)
-    c, d = _into(fmu, "StepComplete"), _into(other, "StepComplete")
-    results = {}
-    status, s = fmu.get_state(c)
-    results["get"] = status == OK and s is not None
-    status, same = fmu.get_state(c, s)                      # given back: reused
-    results["reuse"] = status == OK and same == s
-    status, blob = fmu.serialize(c, s)
-    results["serialize"] = status == OK and len(blob) > 0
-    status, after = fmu.free_state(c, s)
-    results["free sets NULL"] = status == OK and after is None
-    results["free twice"] = fmu.free_state(c, s)[0] == ERROR            # the stale pointer
-    results["set freed"] = fmu.lib.fmi2SetFMUstate(c, s) == ERROR
-    results["set NULL"] = fmu.lib.fmi2SetFMUstate(c, None) == ERROR
-    results["set garbage"] = fmu.lib.fmi2SetFMUstate(c, 0xDEADBEEF) == ERROR
-    results["get into garbage"] = fmu.get_state(c, 0xDEADBEEF)[0] == ERROR
-    status, foreign = other.get_state(d)
-    results["set another FMU's state"] = fmu.lib.fmi2SetFMUstate(c, foreign) == ERROR
-    status, foreign_blob = other.serialize(d, foreign)
-    results["deserialize another FMU's bytes"] = (fmu.deserialize(c, foreign_blob)[0] == ERROR
-                                                  and "not of this FMU" in fmu.last())
-    bad = {"empty": b"", "short": blob[:10], "truncated": blob[:-8], "longer": blob + b"\0" * 8,
-           "random": os.urandom(len(blob)), "zeros": bytes(len(blob))}
-    # the right header with values that cannot be: NaN (the first value, after the 160
-    # bytes of the header of runtime/runtime.h), an impossible phase
-    nan = bytearray(blob)
-    struct.pack_into("d", nan, 160, math.nan)
-    bad["nan value"] = bytes(nan)
-    for label, data in bad.items():
-        results[f"deserialize {label}"] = fmu.deserialize(c, data)[0] == ERROR
-    results["phase"] = _bad_phase(fmu, c, blob)
-    # after all that the instance and the interpreter work: restore a good state, step on
-    status, s = fmu.deserialize(c, blob)
-    results["deserialize good"] = status == OK and fmu.lib.fmi2SetFMUstate(c, s) == OK
-    results["still steps"] = fmu.lib.fmi2DoStep(c, 0.0, 0.01, 1) == OK
-    e = fmu.instantiate("another")
-    results["still instantiates"] = bool(e) and fmu.init(e) == [OK] * 4
-    for inst in (c, e):
-        fmu.lib.fmi2FreeInstance(inst)
-    other.lib.fmi2FreeInstance(d)
-    return results
 
 
 def _bad_phase(fmu, c, blob):
@@ -285,44 +501,204 @@ def _bad_phase(fmu, c, blob):
     return bool(refused) and any(refused)
 
 
-@pytest.mark.parametrize("key", FMUS)
-def test_fmu_states_bad_foreign_and_freed(built, unzipped, key):
-    """FMU states as FMI 2.0 says (freed sets NULL, a given state is reused) and every bad
-    one refused with fmi2Error: freed, NULL, garbage, another FMU's (in memory and
-    serialized), bytes that are not a state, a state with values that cannot be; the
-    instance and the embedded interpreter work afterwards."""
-    other = "native/Controller" if key != "native/Controller" else "Controller"
-    results = isolated(_states, built[key], unzipped[key], built[other], unzipped[other])
+def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir=None):
+    fmu, other = RawFMU(fmu_file, unzip_dir), RawFMU(other_file, other_dir)
+    stepping = STEPPING[fmu.version]
+    c, d = _into(fmu, stepping), _into(other, stepping)
+    results = {}
+    status, s = fmu.get_state(c)
+    results["get"] = status == OK and s is not None
+    status, same = fmu.get_state(c, s)                      # given back: reused
+    results["reuse"] = status == OK and same == s
+    status, blob = fmu.serialize(c, s)
+    results["serialize"] = status == OK and len(blob) > 0
+    status, after = fmu.free_state(c, s)
+    results["free sets NULL"] = status == OK and after is None
+    results["free twice"] = fmu.free_state(c, s)[0] == ERROR            # the stale pointer
+    set_state = fmu.f("SetFMUState" if fmu.version == 3 else "SetFMUstate")
+    results["set freed"] = set_state(c, s) == ERROR
+    results["set NULL"] = set_state(c, None) == ERROR
+    results["set garbage"] = set_state(c, 0xDEADBEEF) == ERROR
+    results["get into garbage"] = fmu.get_state(c, 0xDEADBEEF)[0] == ERROR
+    _, foreign = other.get_state(d)
+    results["set another FMU's state"] = set_state(c, foreign) == ERROR
+    _, foreign_blob = other.serialize(d, foreign)
+    results["deserialize another FMU's bytes"] = (fmu.deserialize(c, foreign_blob)[0] == ERROR and "not of this FMU"
+                                                  in (fmu.last() if fmu.version == 2 else fmu.messages()))
+    if twin_file:   # FMI 3.0: the FMI 2.0 twin's state, the same model, another FMU
+        twin = RawFMU(twin_file, twin_dir)
+        e = twin.instantiate()
+        assert twin.init(e) == [OK] * 4
+        _, twin_state = twin.get_state(e)
+        _, twin_blob = twin.serialize(e, twin_state)
+        results["deserialize the FMI 2.0 twin's bytes"] = fmu.deserialize(c, twin_blob)[0] == ERROR
+        twin.lib.fmi2FreeInstance(e)
+    bad = {"empty": b"", "short": blob[:10], "truncated": blob[:-8], "longer": blob + b"\0" * 8,
+           "random": os.urandom(len(blob)), "zeros": bytes(len(blob))}
+    # the right header with values that cannot be: NaN (the first value, after the 160
+    # bytes of the header of runtime/runtime.h)
+    nan = bytearray(blob)
+    struct.pack_into("d", nan, 160, math.nan)
+    bad["nan value"] = bytes(nan)
+    for label, data in bad.items():
+        results[f"deserialize {label}"] = fmu.deserialize(c, data)[0] == ERROR
+    if fmu.version == 2:   # an impossible phase
+        results["phase"] = _bad_phase(fmu, c, blob)
+    # after all that the instance and the interpreter work: restore a good state, step on
+    status, s = fmu.deserialize(c, blob)
+    results["deserialize good"] = status == OK and set_state(c, s) == OK
+    results["still steps"] = fmu.do_step(c, 0.0, 0.01) == OK
+    if fmu.version == 2:
+        e = fmu.instantiate("another")
+        results["still instantiates"] = bool(e) and fmu.init(e) == [OK] * 4
+        fmu.lib.fmi2FreeInstance(e)
+    fmu.f("FreeInstance")(c)
+    other.f("FreeInstance")(d)
+    return results
+
+
+#: Another FMU of the same version whose states must be refused: (for any FMU, for that one).
+OTHER = {2: ("native/Controller", "Controller"), 3: ("fmi3/Controller", "fmi3/References")}
+
+
+@pytest.mark.parametrize("version, key", EVERY)
+def test_fmu_states_bad_foreign_and_freed(built, unzipped, version, key):
+    """FMU states as the standards say (freed sets NULL, a given state is reused) and every
+    bad one refused with an Error: freed, NULL, garbage, another FMU's (in memory and
+    serialized; FMI 3.0: the FMI 2.0 twin's), bytes that are not a state, a state with
+    values that cannot be; the instance (and the embedded interpreter) work afterwards."""
+    other = OTHER[version][key == OTHER[version][0]]
+    twin = ()
+    if version == 3:
+        native = f"native/{key.split('/')[1]}"
+        twin = (built[native], extract(str(built[native])))
+    results = isolated(_states, built[key], unzipped[key], built[other], unzipped[other], *twin)
     assert all(results.values()), {k: v for k, v in results.items() if not v}
 
 
 def _time_and_order(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
+    v, step = fmu.version, fmu.do_step
     results = {}
     c = fmu.instantiate()
-    assert fmu.init(c, start=1e8) == [OK] * 4
-    results["step at 1e8"] = fmu.lib.fmi2DoStep(c, 1e8, 0.01, 1) == OK
-    results["gap of 0.05 s at 1e8"] = fmu.lib.fmi2DoStep(c, 1e8 + 0.06, 0.01, 1) == ERROR
-    results["back in time"] = fmu.lib.fmi2DoStep(c, 1e8 - 1.0, 0.01, 1) == ERROR
+    assert fmu.init(c, start=1e8) == _initialized(fmu)
+    if v == 2:
+        results["step at 1e8"] = step(c, 1e8, 0.01) == OK
+    else:
+        results["step at 1e8"] = fmu.step(c, 1e8, 0.01) == (OK, False, False, False, 1e8 + 0.01)
+    results["gap of 0.05 s at 1e8"] = step(c, 1e8 + 0.06, 0.01) == ERROR
+    results["back in time"] = step(c, 1e8 - 1.0, 0.01) == ERROR
     results["message"] = "is not the FMU's time" in fmu.last()
-    results["rounding of a host's sum"] = fmu.lib.fmi2DoStep(c, 1e8 + 0.01 + 1e-8, 0.01, 1) == OK
-    results["setupExperiment mid-run"] = fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == ERROR
-    results["enter initialization mid-run"] = fmu.lib.fmi2EnterInitializationMode(c) == ERROR
-    results["exit initialization twice"] = fmu.lib.fmi2ExitInitializationMode(c) == ERROR
-    results["terminate"] = fmu.lib.fmi2Terminate(c) == OK
-    results["terminate twice"] = fmu.lib.fmi2Terminate(c) == ERROR
-    results["step after terminate"] = fmu.lib.fmi2DoStep(c, 1e8 + 0.02, 0.01, 1) == ERROR
-    results["set after terminate"] = fmu.set(c, **{fmu.md.modelVariables[0].name: 1.0}) == ERROR
-    results["reset"] = fmu.lib.fmi2Reset(c) == OK and fmu.init(c) == [OK] * 4
-    results["exit without enter"] = (fmu.lib.fmi2Reset(c) == OK and fmu.lib.fmi2ExitInitializationMode(c) == ERROR)
-    fmu.lib.fmi2FreeInstance(c)
+    if v == 3:
+        results["message"] = "is not the FMU's time" in fmu.messages() and "fmi3SetFMUState" in fmu.messages()
+        results["zero step"] = step(c, 1e8 + 0.01, 0.0) == ERROR
+        results["nan step"] = step(c, 1e8 + 0.01, math.nan) == ERROR
+    results["rounding of a host's sum"] = step(c, 1e8 + 0.01 + 1e-8, 0.01) == OK
+    if v == 2:
+        results["setupExperiment mid-run"] = fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == ERROR
+        results["enter initialization mid-run"] = fmu.lib.fmi2EnterInitializationMode(c) == ERROR
+    else:
+        results["enter initialization mid-run"] = _enter_initialization(fmu, c) == ERROR
+    results["exit initialization twice"] = fmu.f("ExitInitializationMode")(c) == ERROR
+    results["terminate"] = fmu.f("Terminate")(c) == OK
+    results["terminate twice"] = fmu.f("Terminate")(c) == ERROR
+    results["step after terminate"] = step(c, 1e8 + 0.02, 0.01) == ERROR
+    if v == 2:
+        results["set after terminate"] = fmu.set(c, **{fmu.md.modelVariables[0].name: 1.0}) == ERROR
+    results["reset"] = fmu.f("Reset")(c) == OK and fmu.init(c) == _initialized(fmu)
+    if v == 3:
+        enter = fmu.lib.fmi3EnterInitializationMode
+        results["bad experiment"] = (fmu.lib.fmi3Reset(c) == OK and enter(c, True, -1.0, 0.0, False, 0.0) == ERROR
+                                     and enter(c, False, 0.0, 1.0, True, 0.5) == ERROR
+                                     and enter(c, False, 0.0, math.inf, False, 0.0) == ERROR)
+        results["exit without enter"] = fmu.lib.fmi3ExitInitializationMode(c) == ERROR
+    else:
+        results["exit without enter"] = fmu.lib.fmi2Reset(c) == OK and fmu.lib.fmi2ExitInitializationMode(c) == ERROR
+    fmu.f("FreeInstance")(c)
     return results
 
 
-@pytest.mark.parametrize("key", FMUS)
-def test_call_order_and_communication_points(built, unzipped, key):
+@pytest.mark.parametrize("version, key", EVERY)
+def test_call_order_and_communication_points(built, unzipped, version, key):
     results = isolated(_time_and_order, built[key], unzipped[key])
     assert all(results.values()), {k: v for k, v in results.items() if not v}
+
+
+def _refused_step(fmu_file, unzip_dir, early_return):
+    """Steps to the singularity; FMI 2.0 fmi2Discard, FMI 3.0 fmi3Warning with
+    terminateSimulation; then a roll-back and a smaller step."""
+    fmu = RawFMU(fmu_file, unzip_dir)
+    v = fmu.version
+    c = fmu.instantiate(early_return=early_return)
+    assert fmu.init(c, q5=1.5, u5=1.0, omega_MR=0.0) == _initialized(fmu)
+    results, t, saved = {}, 0.0, None
+    for _ in range(100):
+        saved = fmu.get_state(c, saved)[1]
+        got = fmu.step(c, t, 0.01)
+        if (got if v == 2 else got[0]) != OK:
+            break
+        t += 0.01
+    if v == 2:
+        results["discard"] = got == DISCARD and "singularity" in fmu.last()
+        results["terminated"] = fmu.boolean_status(c) == (OK, 1)
+        results["last successful time"] = fmu.real_status(c) == (OK, pytest.approx(t))
+    else:
+        results["warning, terminateSimulation"] = got[:3] == REFUSED_STEP[3] and "singularity" in fmu.messages()
+        results["earlyReturn as allowed"] = got[3] == early_return
+        results["lastSuccessfulTime"] = got[4] == pytest.approx(t) and fmu.get(c, "time") == (OK, [pytest.approx(t)])
+    results["outputs finite"] = all(map(math.isfinite, fmu.get(c, "q5", "u5", "q1")[1]))
+    if v == 3:
+        results["inputs can be set"] = fmu.set(c, f_MR3=1.0) == OK
+    results["no step after it"] = fmu.do_step(c, t, 0.001) == ERROR
+    # a master that rolls back: the saved state, a smaller step, on
+    if v == 2:
+        results["rollback"] = fmu.lib.fmi2SetFMUstate(c, saved) == OK and fmu.boolean_status(c) == (OK, 0)
+        results["smaller step"] = fmu.step(c, t, 0.0005) == OK   # q5 stays short of pi/2
+    else:
+        results["rollback"] = fmu.lib.fmi3SetFMUState(c, saved) == OK
+        results["smaller step"] = fmu.step(c, t, 0.0005)[:3] == (OK, False, False)
+    results["terminate"] = fmu.f("Terminate")(c) == OK
+    fmu.f("FreeInstance")(c)
+    return results
+
+
+@pytest.mark.parametrize("version, key, early_return", [(2, key, False) for key in HELICOPTERS] +
+                         [(3, "fmi3/Helicopter", False), (3, "fmi3/Helicopter", True)])
+def test_a_refused_step_ends_the_run_and_can_be_rolled_back(built, unzipped, version, key, early_return):
+    """FMI 2.0: fmi2Discard, the run terminated, the last successful time; FMI 3.0
+    (earlyReturn allowed or not): fmi3Warning with terminateSimulation, earlyReturn only if
+    allowed, lastSuccessfulTime and time, inputs may still be set. Both: outputs finite, no
+    further step, a roll-back and a smaller step work."""
+    results = isolated(_refused_step, built[key], unzipped[key], early_return)
+    assert all(results.values()), {k: v for k, v in results.items() if not v}
+
+
+def _logging_off(fmu_file, unzip_dir):
+    fmu = RawFMU(fmu_file, unzip_dir)
+    c = fmu.instantiate(logging=False)
+    fmu.init(c)
+    fmu.do_step(c, 0.0, -1.0)        # refused
+    errors = [m for s, m in fmu.log if s == ERROR]
+    fmu.f("FreeInstance")(c)
+    if fmu.version == 2:     # no logger at all: still no crash
+        fmu.callbacks.logger = type(fmu.callbacks.logger)()
+        c = fmu.instantiate()
+    else:
+        c = fmu.instantiate(callbacks=None)
+    ok = bool(c) and fmu.init(c) == _initialized(fmu) and fmu.do_step(c, 0.0, -1.0) == ERROR
+    fmu.f("FreeInstance")(c)
+    return errors, ok
+
+
+@pytest.mark.parametrize("version, key", EVERY)
+def test_logging_off_and_no_logger_is_no_crash(built, unzipped, version, key):
+    """FMI 2.0: an error is logged even with logging off; FMI 3.0: logging off is no
+    logMessage call (2.3.1). No logger at all is no crash."""
+    errors, ok = isolated(_logging_off, built[key], unzipped[key])
+    if version == 2:
+        assert len(errors) == 1 and "communicationStepSize = -1.0" in errors[0] and ok
+    else:
+        assert errors == [] and ok
 
 
 def _reenter_initialization(fmu_file, unzip_dir, exit_rule):
@@ -348,64 +724,12 @@ def test_a_refused_initialization_can_be_fixed_but_not_bypassed(built, unzipped,
     assert later == (ERROR, ERROR, [7.6])
 
 
-def _discard(fmu_file, unzip_dir):
-    fmu = RawFMU(fmu_file, unzip_dir)
-    c = fmu.instantiate()
-    assert fmu.init(c, q5=1.5, u5=1.0, omega_MR=0.0) == [OK] * 4
-    results, t = {}, 0.0
-    saved = None
-    for _ in range(100):
-        saved = fmu.get_state(c, saved)[1]
-        status = fmu.lib.fmi2DoStep(c, t, 0.01, 1)
-        if status != OK:
-            break
-        t += 0.01
-    results["discard"] = status == DISCARD and "singularity" in fmu.last()
-    results["terminated"] = fmu.boolean_status(c) == (OK, 1)
-    results["last successful time"] = fmu.real_status(c) == (OK, pytest.approx(t))
-    results["outputs finite"] = all(map(math.isfinite, fmu.get(c, "q5", "u5", "q1")[1]))
-    results["no step after a discard"] = fmu.lib.fmi2DoStep(c, t, 0.001, 1) == ERROR
-    # a master that rolls back: the saved state, a smaller step, on
-    results["rollback"] = fmu.lib.fmi2SetFMUstate(c, saved) == OK and fmu.boolean_status(c) == (OK, 0)
-    results["smaller step"] = fmu.lib.fmi2DoStep(c, t, 0.0005, 1) == OK   # q5 stays short of pi/2
-    results["terminate"] = fmu.lib.fmi2Terminate(c) == OK
-    fmu.lib.fmi2FreeInstance(c)
-    return results
-
-
-@pytest.mark.parametrize("key", HELICOPTERS)
-def test_a_discarded_step_ends_the_run_and_can_be_rolled_back(built, unzipped, key):
-    results = isolated(_discard, built[key], unzipped[key])
-    assert all(results.values()), {k: v for k, v in results.items() if not v}
-
-
-def _logging_off(fmu_file, unzip_dir):
-    fmu = RawFMU(fmu_file, unzip_dir)
-    c = fmu.instantiate(logging=False)
-    fmu.init(c)
-    fmu.lib.fmi2DoStep(c, 0.0, -1.0, 1)        # an error is logged even with logging off
-    errors = [m for s, m in fmu.log if s == ERROR]
-    fmu.lib.fmi2FreeInstance(c)
-    fmu.callbacks.logger = type(fmu.callbacks.logger)()   # no logger at all: still no crash
-    c = fmu.instantiate()
-    ok = bool(c) and fmu.init(c) == [OK] * 4 and fmu.lib.fmi2DoStep(c, 0.0, -1.0, 1) == ERROR
-    fmu.lib.fmi2FreeInstance(c)
-    return errors, ok
-
-
-@pytest.mark.parametrize("key", FMUS)
-def test_errors_are_logged_with_logging_off_and_no_logger_is_no_crash(built, unzipped, key):
-    errors, ok = isolated(_logging_off, built[key], unzipped[key])
-    assert len(errors) == 1 and "communicationStepSize = -1.0" in errors[0] and ok
-
-
 def _percent_in_messages(fmu_file, unzip_dir, workdir):
     """A message with '%' in it reaches a printf-style logger as a format that prints it."""
     fmu = RawFMU(fmu_file, unzip_dir)
     raw = []
-    fmu._keep = (type(fmu._keep[0])(lambda env, name, status, cat, msg: raw.append(msg)), *fmu._keep[1:])
-    fmu.callbacks.logger = ctypes.cast(fmu._keep[0], type(fmu.callbacks.logger))
-    fmu.instantiate(resources=file_uri(Path(workdir) / "100% sure"))
+    fmu.raw_logger(type(fmu.logger)(lambda env, name, status, cat, msg: raw.append(msg)))
+    fmu.instantiate(resources=file_uri(os.path.join(workdir, "100% sure")))
     return raw
 
 
@@ -415,11 +739,73 @@ def test_messages_are_safe_printf_formats(built, unzipped, tmp_path):
     assert all(m.replace(b"%%", b"").count(b"%") == 0 for m in raw), raw
 
 
+def test_fmpy_simulate_ends_at_the_refused_step(built):
+    """fmpy's FMI 3.0 loop stops at terminateSimulation: a result up to the last good time,
+    no exception."""
+    from fmpy import simulate_fmu
+    r = simulate_fmu(built["fmi3/Helicopter"], stop_time=2.0, output_interval=0.01,
+                     start_values={"q5": 1.5, "u5": 1.0, "omega_MR": 0.0})
+    assert 0.0 < r["time"][-1] < 0.2 and all(abs(r["q5"]) < math.pi / 2)
+
+
+def _partials(fmu_file, unzip_dir):
+    """The Jacobian of the state derivatives by states and inputs, column by column
+    (directional), row by row (adjoint) and by central differences of
+    fmi3GetContinuousStateDerivatives; a Co-Simulation instance's refusal."""
+    fmu = RawFMU(fmu_file, unzip_dir)
+    c = fmu.instantiate(kind="me")
+    assert fmu.init(c, q4=0.2, q5=-0.3, u4=0.5, u5=-0.4, u6=0.7, f_MR3=80.0, t_MR1=0.1) == [OK] * 3
+    derivatives = [d.variable.name for d in fmu.md.derivatives]
+    knowns = [d.variable.derivative.name for d in fmu.md.derivatives] + \
+        [v.name for v in fmu.md.modelVariables if v.causality == "input"]
+    by_column = [fmu.partials(c, derivatives, [k], [1.0])[1] for k in knowns]
+    by_row = [fmu.partials(c, [d], knowns, [1.0], adjoint=True)[1] for d in derivatives]
+    mixed = fmu.partials(c, derivatives, knowns, [0.5] * len(knowns))
+    assert fmu.lib.fmi3EnterContinuousTimeMode(c) == OK
+    n = len(derivatives)
+    x0 = (c_double * n)()
+    assert fmu.lib.fmi3GetContinuousStates(c, x0, n) == OK
+    z0 = list(x0) + fmu.get(c, *knowns[n:])[1]
+
+    def dx(z):
+        assert fmu.lib.fmi3SetContinuousStates(c, (c_double * n)(*z[:n]), n) == OK
+        assert fmu.set(c, **dict(zip(knowns[n:], z[n:]))) == OK
+        out = (c_double * n)()
+        assert fmu.lib.fmi3GetContinuousStateDerivatives(c, out, n) == OK
+        return list(out)
+
+    differences = []
+    for j in range(len(knowns)):
+        h = 1e-5 * max(1.0, abs(z0[j]))
+        up, down = list(z0), list(z0)
+        up[j] += h
+        down[j] -= h
+        differences.append([(a - b) / (2 * h) for a, b in zip(dx(up), dx(down))])
+    wrong_sizes = fmu.lib.fmi3GetDirectionalDerivative(c, (c_uint32 * 1)(fmu.vr["der(u4)"]), 1,
+                                                       (c_uint32 * 1)(fmu.vr["q4"]), 1, (c_double * 1)(1.0), 2,
+                                                       (c_double * 1)(), 1)
+    fmu.lib.fmi3FreeInstance(c)
+    cs = _into(fmu, "StepMode")
+    refused = fmu.partials(cs, ["u4"], ["q4"], [1.0])[0]
+    fmu.lib.fmi3FreeInstance(cs)
+    return by_column, by_row, mixed, differences, wrong_sizes, refused
+
+
+def test_directional_and_adjoint_derivatives_are_the_jacobian(built, unzipped):
+    import numpy as np
+    by_column, by_row, (status, mixed), differences, wrong_sizes, refused = isolated(
+        _partials, built["fmi3/Helicopter"], unzipped["fmi3/Helicopter"])
+    J = np.array(by_column).T
+    fd = np.array(differences).T
+    np.testing.assert_allclose(J, fd, rtol=1e-7, atol=1e-7 * np.abs(fd).max())
+    np.testing.assert_allclose(np.array(by_row), J, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(mixed, J @ np.full(J.shape[1], 0.5), rtol=1e-14, atol=1e-14)
+    assert status == OK and np.count_nonzero(J) > 20 and wrong_sizes == refused == ERROR
+
+
 def test_a_crash_in_the_child_fails_the_test():
     """The isolation itself: a segmentation fault and a hang are reported, not suffered."""
     import faulthandler
-
-    from tests.helpers.raw_host import Crashed
 
     def segfault():
         faulthandler.disable()   # this crash is meant: no traceback on the test's output
@@ -429,80 +815,3 @@ def test_a_crash_in_the_child_fails_the_test():
         isolated(segfault)
     with pytest.raises(Crashed, match="hung"):
         isolated(lambda: __import__("time").sleep(10), timeout=0.5)
-
-
-#: FMI 2.0 Model Exchange: the states in which each function may be called (section 3.2.3).
-ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
-ME_ALLOWED = {
-    "fmi2SetTime": {"ContinuousTimeMode"},   # in Event Mode only without continuous states (condition 8)
-    "fmi2SetContinuousStates": {"ContinuousTimeMode"},
-    "fmi2GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-    "fmi2GetDerivatives": {"EventMode", "ContinuousTimeMode", "Terminated"},
-    "fmi2GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-    "fmi2GetNominalsOfContinuousStates": {"Instantiated", "EventMode", "ContinuousTimeMode", "Terminated"},
-    "fmi2EnterEventMode": {"EventMode", "ContinuousTimeMode"},
-    "fmi2NewDiscreteStates": {"EventMode"},
-    "fmi2EnterContinuousTimeMode": {"EventMode"},
-    "fmi2CompletedIntegratorStep": {"ContinuousTimeMode"},
-    "fmi2Terminate": {"EventMode", "ContinuousTimeMode"},
-    "fmi2DoStep": set(),
-}
-
-
-def _me_into(fmu, phase):
-    c = fmu.instantiate(kind=0)
-    assert c, fmu.messages()
-    if phase == "Instantiated":
-        return c
-    assert fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK and fmu.lib.fmi2EnterInitializationMode(c) == OK
-    if phase == "InitializationMode":
-        return c
-    assert fmu.lib.fmi2ExitInitializationMode(c) == OK
-    if phase == "ContinuousTimeMode":
-        assert fmu.lib.fmi2EnterContinuousTimeMode(c) == OK
-    if phase == "Terminated":
-        assert fmu.lib.fmi2Terminate(c) == OK
-    return c
-
-
-def _me_call(fmu, c, function):
-    n = fmu.md.numberOfContinuousStates
-    x = (c_double * n)(*[0.0] * n)
-    flags = (c_int * 2)()
-    info = (ctypes.c_byte * 64)()
-    lib = fmu.lib
-    return {
-        "fmi2SetTime": lambda: lib.fmi2SetTime(c, 0.0),
-        "fmi2SetContinuousStates": lambda: lib.fmi2SetContinuousStates(c, x, n),
-        "fmi2GetContinuousStates": lambda: lib.fmi2GetContinuousStates(c, x, n),
-        "fmi2GetDerivatives": lambda: lib.fmi2GetDerivatives(c, x, n),
-        "fmi2GetEventIndicators": lambda: lib.fmi2GetEventIndicators(c, None, 0),
-        "fmi2GetNominalsOfContinuousStates": lambda: lib.fmi2GetNominalsOfContinuousStates(c, x, n),
-        "fmi2EnterEventMode": lambda: lib.fmi2EnterEventMode(c),
-        "fmi2NewDiscreteStates": lambda: lib.fmi2NewDiscreteStates(c, info),
-        "fmi2EnterContinuousTimeMode": lambda: lib.fmi2EnterContinuousTimeMode(c),
-        "fmi2CompletedIntegratorStep": lambda: lib.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(flags, 0),
-                                                                              ctypes.byref(flags, 4)),
-        "fmi2Terminate": lambda: lib.fmi2Terminate(c),
-        "fmi2DoStep": lambda: lib.fmi2DoStep(c, 0.0, 0.01, 1),
-    }[function]()
-
-
-def _me_call_table(fmu_file, unzip_dir):
-    fmu = RawFMU(fmu_file, unzip_dir)
-
-    def recover(c, function, phase):
-        assert fmu.lib.fmi2Reset(c) == OK
-        fmu.lib.fmi2FreeInstance(c)
-
-    return play_call_table(fmu, ME_ALLOWED, ME_PHASES, lambda phase: _me_into(fmu, phase),
-                           lambda c, function, state: _me_call(fmu, c, function), recover, strict=True)
-
-
-@pytest.mark.parametrize("key", [k for k in FMUS if k == "native/Helicopter"])
-def test_the_fmi2_model_exchange_call_table(built, unzipped, key):
-    """The Model Exchange instance of the native Helicopter against FMI 2.0's table of
-    section 3.2.3: every function allowed exactly where the standard allows it (at a level
-    state, where every call succeeds), refused with a message elsewhere; no co-simulation
-    step in Model Exchange."""
-    assert isolated(_me_call_table, built[key], unzipped[key]) == []

@@ -15,9 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
-from tests.helpers.raw_host3 import RawFMU3
 from tests.runtime.test_adversarial import FMUS
-from tests.runtime.test_fmi3_adversarial import FMUS as FMUS3
 
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10.0, 10.0),
                    st.sampled_from([0.0, -0.0, 1e308, -1e308, 1.7e308, 5e-324, 1e154, 1e9, 1e10]))
@@ -55,7 +53,7 @@ class _FMI3(_FMI2):
     """The calls of the fuzzer in FMI 3.0 (its refused step is a warning)."""
 
     def __init__(self, fmu_file, unzip_dir):
-        self.fmu = RawFMU3(fmu_file, unzip_dir)
+        self.fmu = RawFMU(fmu_file, unzip_dir)
         lib = self.fmu.lib
         self.free, self.reset, self.terminate = lib.fmi3FreeInstance, lib.fmi3Reset, lib.fmi3Terminate
         self.enter = lambda c: lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0)
@@ -126,7 +124,7 @@ def _apply(api, c, op, state):
             "setup": api.setup, "init": lambda c: max(fmu.init(c))}[op[1]](c)
 
 
-@pytest.mark.parametrize("key", FMUS + FMUS3)
+@pytest.mark.parametrize("key", FMUS[2] + FMUS[3])
 def test_random_call_sequences_never_crash_or_lie(built, key, tmp_path):
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    assert isolated(_fuzz, built[key], unzip, 150, 3 if key in FMUS3 else 2, timeout=240)
+    assert isolated(_fuzz, built[key], unzip, 150, 3 if key in FMUS[3] else 2, timeout=240)

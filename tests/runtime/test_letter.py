@@ -5,7 +5,6 @@ FMU of that version. The FMI 2.0 and 3.0 adversarial suites' forked child
 by one name."""
 from __future__ import annotations
 
-import ctypes
 import math
 import xml.etree.ElementTree as ET
 import zipfile
@@ -16,7 +15,6 @@ from fmpy import extract
 
 from helifmu.fmi.catalog import every_fmu, fmu_key
 from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
-from tests.helpers.raw_host3 import RawFMU3
 
 FMUS = {2: [fmu_key(m, k) for m, k in every_fmu(2)], 3: [fmu_key(m, k) for m, k in every_fmu(3)]}
 EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]
@@ -35,14 +33,9 @@ class Host:
 
     def __init__(self, version, fmu_file, unzip_dir):
         self.v = version
-        self.raw = (RawFMU if version == 2 else RawFMU3)(fmu_file, unzip_dir)
+        self.raw = RawFMU(fmu_file, unzip_dir)
         self.lib = self.raw.lib
-        self.f = lambda name: getattr(self.lib, f"fmi{version}{name}")
-        for name, args in (("SetTime", [c_void_p, c_double]), ("EnterEventMode", [c_void_p]),
-                           ("EnterContinuousTimeMode", [c_void_p])):
-            fn = getattr(self.lib, f"fmi{version}{name}", None)
-            if fn is not None:
-                fn.restype, fn.argtypes = c_int, args
+        self.f = self.raw.f
 
     @property
     def log(self):
@@ -52,16 +45,9 @@ class Host:
         return "\n".join(m for _, m in self.raw.log)
 
     def instantiate(self, kind="cs", name="raw", logging=True, event_mode=False, token=None):
-        raw, enc = self.raw, (lambda s: s.encode() if isinstance(s, str) else s)
-        token = enc(token or raw.md.guid)
-        if self.v == 2:
-            return raw.instantiate(name=name, kind=0 if kind == "me" else 1, guid=token, logging=logging)
-        resources = (str(raw.dir / "resources") + "/").encode()
-        if kind == "me":
-            return self.lib.fmi3InstantiateModelExchange(enc(name), token, resources, False, logging, None,
-                                                         raw.logger)
-        return self.lib.fmi3InstantiateCoSimulation(enc(name), token, resources, False, logging, event_mode, False,
-                                                    None, 0, None, raw.logger, None)
+        kind = (0 if kind == "me" else 1) if self.v == 2 else kind
+        return self.raw.instantiate(name=name, kind=kind, guid=token or self.raw.md.guid, logging=logging,
+                                    event_mode=event_mode)
 
     def init(self, c, start=0.0, stop=None, **values):
         """The experiment (stopTime if given), *values*, initialization: OK or the first other status."""
@@ -87,9 +73,8 @@ class Host:
         return self.f("SetTime")(c, t)
 
     def completed(self, c):
-        flags = (c_bool * 2)() if self.v == 3 else (c_int * 2)()
-        size = ctypes.sizeof(flags) // 2
-        return self.f("CompletedIntegratorStep")(c, 1, byref(flags, 0), byref(flags, size))
+        flags = (c_bool(), c_bool()) if self.v == 3 else (c_int(), c_int())
+        return self.f("CompletedIntegratorStep")(c, 1, *(byref(f) for f in flags))
 
     def derivatives(self, c):
         n = 13
@@ -347,7 +332,7 @@ def _huge_size(version, fmu_file, unzip_dir):
     assert h.init(c) == OK
     _, s = h.raw.get_state(c)
     _, blob = h.raw.serialize(c, s)
-    buf = ctypes.create_string_buffer(blob, len(blob))
+    buf = (h.raw.byte * len(blob)).from_buffer_copy(blob)
     p = c_void_p()
     name = "DeSerializeFMUstate" if version == 2 else "DeserializeFMUState"
     status = h.f(name)(c, buf, c_size_t(2 ** 40), byref(p))
