@@ -27,7 +27,9 @@ def rss_kib() -> int:
         return int(f.read().split()[1]) * 4
 
 
-def _slave(fmu: Path, unzip: str, name: str):
+def started_slave(fmu: Path, unzip: str, name: str, start=START, inputs=INPUTS):
+    """An instance of *fmu* (fmpy's FMU2Slave) initialized at *start* with the constant
+    *inputs* set, and its value references by name."""
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
@@ -37,12 +39,12 @@ def _slave(fmu: Path, unzip: str, name: str):
     s.setReal([vr[k] for k in START], list(START.values()))
     s.enterInitializationMode()
     s.exitInitializationMode()
-    s.setReal([vr[k] for k in INPUTS], list(INPUTS.values()))
-    return s
+    s.setReal([vr[k] for k in inputs], list(inputs.values()))
+    return s, vr
 
 
 def steps(fmu: Path, unzip: str, n: int) -> list[int]:
-    s = _slave(fmu, unzip, "steps")
+    s, _ = started_slave(fmu, unzip, "steps")
     state, samples, t = s.getFMUstate(), [], 0.0
     for k in range(n):
         s.doStep(t, 0.01)
@@ -61,7 +63,7 @@ def steps(fmu: Path, unzip: str, n: int) -> list[int]:
 def cycles(fmu: Path, unzip: str, n: int) -> list[int]:
     samples = []
     for k in range(n):
-        s = _slave(fmu, unzip, f"cycle{k}")
+        s, _ = started_slave(fmu, unzip, f"cycle{k}")
         for j in range(10):
             s.doStep(j * 0.01, 0.01)
         s.terminate()

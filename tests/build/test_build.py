@@ -7,13 +7,12 @@ import shutil
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 
 from helifmu.runtime.build import COMPILERS, find_compilers, left_out
+from tests.helpers import REPO
 
-REPO = Path(__file__).resolve().parents[2]
 FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-windows")}
 
 

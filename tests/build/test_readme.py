@@ -1,11 +1,10 @@
 """The README's variable tables are the ones generated from the variable tables."""
-from pathlib import Path
-
 import pytest
 
 from helifmu.fmi.docs import TABLES, markdown_table
+from tests.helpers import REPO
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = REPO / "README.md"
 
 
 @pytest.mark.parametrize("model", sorted(TABLES))

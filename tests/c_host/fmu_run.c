@@ -53,16 +53,33 @@ static void *symbol(void *lib, const char *name) { return dlsym(lib, name); }
 #define WINDOWS "x86_64-windows"
 #define RESOURCE_FORMAT_LINUX "%s/resources/" /* FMI 3.0: a path */
 #define RESOURCE_FORMAT_WINDOWS "Z:%s\\resources\\"
+#define FMI(name) fmi3##name
 typedef fmi3Instance Instance;
-typedef fmi3ValueReference VR;
 typedef fmi3FMUState FMUState;
-typedef fmi3Byte Byte;
 #define FUNCTIONS(X) X(fmi3InstantiateCoSimulation) X(fmi3EnterInitializationMode) X(fmi3ExitInitializationMode) \
     X(fmi3DoStep) X(fmi3SetFloat64) X(fmi3GetFloat64) X(fmi3Terminate) X(fmi3FreeInstance) X(fmi3GetFMUState)   \
     X(fmi3SetFMUState) X(fmi3FreeFMUState) X(fmi3SerializedFMUStateSize) X(fmi3SerializeFMUState)              \
     X(fmi3DeserializeFMUState)
+#else
+#include "fmi2Functions.h"
+#define LINUX "linux64"
+#define WINDOWS "win64"
+#define RESOURCE_FORMAT_LINUX "file://%s/resources" /* FMI 2.0: a URI */
+#define RESOURCE_FORMAT_WINDOWS "file:///Z:%s/resources"
+#define FMI(name) fmi2##name
+typedef fmi2Component Instance;
+typedef fmi2FMUstate FMUState;
+#define FUNCTIONS(X) X(fmi2Instantiate) X(fmi2SetupExperiment) X(fmi2EnterInitializationMode)                  \
+    X(fmi2ExitInitializationMode) X(fmi2DoStep) X(fmi2SetReal) X(fmi2GetReal) X(fmi2Terminate) X(fmi2FreeInstance) \
+    X(fmi2GetFMUstate) X(fmi2SetFMUstate) X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize)                   \
+    X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) X(fmi2GetRealStatus)
+#endif
+typedef FMI(ValueReference) VR;
+typedef FMI(Byte) Byte;
 #define DECLARE(name) static name##TYPE *name##_; /* the function as loaded */
 FUNCTIONS(DECLARE)
+
+#if FMI_VERSION == 3
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
 {
@@ -102,22 +119,6 @@ static int state_time(Instance c, const char *n_vars, double *t)
     return fmi3GetFloat64_(c, &vr, 1, t, 1);
 }
 #else
-#include "fmi2Functions.h"
-#define LINUX "linux64"
-#define WINDOWS "win64"
-#define RESOURCE_FORMAT_LINUX "file://%s/resources" /* FMI 2.0: a URI */
-#define RESOURCE_FORMAT_WINDOWS "file:///Z:%s/resources"
-typedef fmi2Component Instance;
-typedef fmi2ValueReference VR;
-typedef fmi2FMUstate FMUState;
-typedef fmi2Byte Byte;
-#define FUNCTIONS(X) X(fmi2Instantiate) X(fmi2SetupExperiment) X(fmi2EnterInitializationMode)                  \
-    X(fmi2ExitInitializationMode) X(fmi2DoStep) X(fmi2SetReal) X(fmi2GetReal) X(fmi2Terminate) X(fmi2FreeInstance) \
-    X(fmi2GetFMUstate) X(fmi2SetFMUstate) X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize)                   \
-    X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) X(fmi2GetRealStatus)
-#define DECLARE(name) static name##TYPE *name##_; /* the function as loaded */
-FUNCTIONS(DECLARE)
-
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
 {

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.helpers import REPO
+
 BIN = Path(sys.executable).parent
 LOOP, LIN = str(BIN / "helifmu-loop"), str(BIN / "helifmu-linearize")
 BUILD = [sys.executable, str(REPO / "build_fmu.py")]

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.helpers import REPO
+
 COMPARE = str(Path(sys.executable).parent / "helifmu-compare")
 REF = REPO / "models" / "Helicopter_ref.csv"
 

@@ -32,7 +32,7 @@ def test_solution_satisfies_all_twelve_newton_euler_equations(ne):
 
 def test_newton_euler_and_kane_fmus_agree(instance, built, helicopter_dir):
     """Forced flight for 10 s at tolerance 1e-10: the two FMUs agree to 1e-8."""
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     rng = np.random.default_rng(5)
     start = dict(zip(STATES, [0.1, -0.2, 1.0, 0.1, -0.1, 0.3, 0.2, 0.0, -0.1, 0.3, -0.2, 0.4]))
     kane = Instance(built["Helicopter"], helicopter_dir, "kane").init(tolerance=1e-10, **start)

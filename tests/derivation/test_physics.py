@@ -9,6 +9,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from helifmu.variables import HELICOPTER, DEFAULTS, STATES
+from tests.helpers import REPO
 from tests.helpers.reference import NewtonEuler, angle_difference, rotation_body123
 
 G = DEFAULTS["g"]
@@ -153,10 +154,9 @@ def test_reproduces_the_reference_result_shipped_in_models(built, model):
     """models/Helicopter_ref.csv (the independent model at 1e-13, see tests/reference.py):
     what an importer should get with the scenario of Helicopter_ref.md; a plain header
     (MATLAB's readtable, OpenModelica's CSV reader) and every output of the FMU."""
-    from pathlib import Path
     from tests.helpers.reference import REFERENCE_INPUTS, REFERENCE_START
 
-    ref_path = Path(__file__).resolve().parents[2] / "models" / "Helicopter_ref.csv"
+    ref_path = REPO / "models" / "Helicopter_ref.csv"
     assert ref_path.read_text().splitlines()[0] == "time," + ",".join(HELICOPTER.names("output"))
     ref = np.genfromtxt(ref_path, delimiter=",", names=True)
     names = [("time", float)] + [(n, float) for n in REFERENCE_INPUTS]

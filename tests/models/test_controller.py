@@ -143,7 +143,7 @@ def test_every_fmu_validates_and_documents_every_variable(built, model):
 
 
 def test_controller_fmu_errors(controller_fmu):
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     c = Instance(controller_fmu)
     try:
         assert c.init_error(Kp_xy=-2.0).status == ERROR
@@ -161,7 +161,7 @@ def test_controller_fmu_errors(controller_fmu):
 
 
 def test_controller_fmu_state_replay(controller_fmu):
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     c = Instance(controller_fmu)
     try:
         c.init(q1_ref=0.5, q3=0.1)
@@ -181,7 +181,7 @@ def test_controller_fmu_state_replay(controller_fmu):
 
 
 def test_references_fmu_holds_rows(references_fmu):
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     r = Instance(references_fmu)
     try:
         r.init()
@@ -206,7 +206,7 @@ def test_bad_reference_csv_fails_the_build(tmp_path):
 
 
 def test_gains_are_tunable_during_the_simulation(controller_fmu):
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     c, twin = Instance(controller_fmu, name="tuned"), Instance(controller_fmu, name="twin")
     try:
         for inst in (c, twin):
@@ -231,7 +231,7 @@ def test_gains_are_tunable_during_the_simulation(controller_fmu):
 def _extreme_inputs(python_fmu, native_fmu, steps):
     import random
 
-    from tests.conftest import Instance
+    from tests.helpers.instance import Instance
     from fmpy.fmi1 import FMICallException
     from helifmu.variables import CONTROLLER
 

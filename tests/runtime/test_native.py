@@ -16,7 +16,7 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from tests.conftest import Instance
+from tests.helpers.instance import Instance
 from helifmu.variables import STATES
 
 FMPY = str(Path(sys.executable).with_name("fmpy"))

@@ -12,22 +12,14 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from benchmarks.soak import rss_kib, started_slave
 from tests.helpers.raw_host import OK, RawFMU, in_new_process, isolated
 
 KEYS = ["Helicopter", "native/Helicopter"]
 
 
 def _run(fmu_file, unzip, name, start, n):
-    md = read_model_description(str(fmu_file))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName=name)
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.setReal([vr[k] for k in start], list(start.values()))
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    s.setReal([vr["f_MR3"], vr["t_MR1"]], [85.0, 0.05])
+    s, vr = started_slave(fmu_file, unzip, name, start, {"f_MR3": 85.0, "t_MR1": 0.05})
     names = ["q1", "q3", "q4", "q5", "u4", "u5", "u6"]
     out = []
     for k in range(n):
@@ -60,11 +52,6 @@ def test_four_threads_each_with_its_own_instance_equal_the_serial_runs(built, ke
     assert isolated(_threads, built[key], unzip, timeout=120) == [True] * 4
 
 
-def _rss_kib():
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * 4
-
-
 def _memory(fmu_file, unzip, cycles):
     fmu = RawFMU(fmu_file, unzip)
 
@@ -86,10 +73,10 @@ def _memory(fmu_file, unzip, cycles):
 
     for _ in range(50):   # warm up: caches, the interpreter's allocator
         cycle()
-    before = _rss_kib()
+    before = rss_kib()
     for _ in range(cycles):
         cycle()
-    return _rss_kib() - before
+    return rss_kib() - before
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -126,11 +113,11 @@ def _fmpy_cycles(fmu_file, unzip, warm, cycles):
     for k in range(warm):
         cycle(k)
     gc.collect()
-    before = _rss_kib()
+    before = rss_kib()
     for k in range(cycles):
         cycle(k)
     gc.collect()
-    return _rss_kib() - before
+    return rss_kib() - before
 
 
 @pytest.mark.parametrize("key", KEYS)
