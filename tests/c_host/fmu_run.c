@@ -46,7 +46,7 @@ static void *symbol(void *lib, const char *name) { return dlsym(lib, name); }
         return 3;                                                     \
     }
 
-/* The calls of the host, over the FMI version's functions: each returns its status. */
+/* The FMI version's header, platform folders, resource locations and the functions loaded. */
 #if FMI_VERSION == 3
 #include "fmi3Functions.h"
 #define LINUX "x86_64-linux"
@@ -79,8 +79,8 @@ typedef FMI(Byte) Byte;
 #define DECLARE(name) static name##TYPE *name##_; /* the function as loaded */
 FUNCTIONS(DECLARE)
 
+/* The calls of the host, over the FMI version's functions: each returns its status. */
 #if FMI_VERSION == 3
-
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
 {
     (void)env; (void)category;
