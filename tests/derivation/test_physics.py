@@ -151,7 +151,7 @@ def test_agrees_with_newton_euler_rotation_matrix_model(instance, seed):
 
 @pytest.mark.parametrize("model", ["Helicopter", "HelicopterNE"])
 def test_reproduces_the_reference_result_shipped_in_models(built, model):
-    """models/Helicopter_ref.csv (the independent model at 1e-13, see tests/reference.py):
+    """models/Helicopter_ref.csv (the independent model at 1e-13, see tests/helpers/reference.py):
     what an importer should get with the scenario of Helicopter_ref.md; a plain header
     (MATLAB's readtable, OpenModelica's CSV reader) and every output of the FMU."""
     from tests.helpers.reference import REFERENCE_INPUTS, REFERENCE_START

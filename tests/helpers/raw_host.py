@@ -298,7 +298,7 @@ def in_new_process(function: str, *args, timeout: float = 120.0):
 def play_call_table(fmu, allowed: dict, phases, into, call, recover, strict: bool = False,
                     refusals=("{function}: not allowed in state {phase}",)) -> list:
     """Every function of *allowed* (``{function: the phases where it is allowed}``) in every
-    phase of *phases*, on *fmu* (a RawFMU or RawFMU3): ``into(phase)`` makes an instance in
+    phase of *phases*, on *fmu* (a RawFMU): ``into(phase)`` makes an instance in
     that phase, ``call(c, function, state)`` calls the function with valid arguments (state:
     an FMU state of the same phase), ``recover(c, function, phase)`` resets and frees it
     (asserting that it still works). Where allowed the call returns OK (*strict*) or OK or

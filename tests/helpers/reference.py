@@ -142,7 +142,7 @@ def write_reference(path, stop_time=5.0, dt=0.01):
     Path(stem + "_ref.md").write_text(
         f"# {path.name}: the Helicopter's reference result\n\n"
         "What an importer of `Helicopter.fmu` should get, to about 1e-7, from an independent model "
-        "(Newton-Euler with a rotation matrix, `tests/reference.py`, scipy DOP853 at 1e-13).\n\n"
+        "(Newton-Euler with a rotation matrix, `tests/helpers/reference.py`, scipy DOP853 at 1e-13).\n\n"
         "- Parameters: the defaults.\n"
         "- Start values: " + ", ".join(f"{k} = {v}" for k, v in REFERENCE_START.items()) + ".\n"
         "- Inputs, constant (also in `Helicopter_ref_in.csv`): "

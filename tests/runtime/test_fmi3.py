@@ -1,7 +1,7 @@
 """The FMI 3.0 FMUs (models/fmi3/): the same runtime, tables and model code as the FMI 2.0
 native ones, so they must agree with them to round-off, with the Newton–Euler reference, and
 with FMI 3.0 (fmpy's validation and FMU3Slave/FMU3Model; every function of the standard
-exported). Their bad-input cases are in tests/test_fmi3_adversarial.py."""
+exported). Their bad-input cases are in tests/runtime/test_adversarial.py."""
 from __future__ import annotations
 
 import re

@@ -1,6 +1,6 @@
 """The letter of FMI 2.0 and 3.0 (issue 19): each rule once, parametrized over the FMI
 version (and the interface, Co-Simulation or Model Exchange, where it applies), for every
-FMU of that version. The FMI 2.0 and 3.0 adversarial suites' forked child
+FMU of that version. The adversarial suite's forked child
 (:func:`raw_host.isolated`) runs each case; :class:`Host` calls either version's functions
 by one name."""
 from __future__ import annotations
