@@ -274,7 +274,7 @@ def isolated(fn, *args, timeout: float = 60.0):
 
 
 def in_new_process(function: str, *args, timeout: float = 120.0):
-    """``module.function(*args)`` (*function* as ``"module:function"``, a module of tests/) in a
+    """``module.function(*args)`` (*function* as ``"tests.area.module:function"``) in a
     new Python process, not a fork: for measurements that a fork of a large process would
     spoil (its pages are copied as the child touches them, and count in its memory). The
     arguments and the result are Python literals."""

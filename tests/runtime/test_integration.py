@@ -173,6 +173,20 @@ print("ok", helifmu.__version__)
 """
 
 
+#: The derived equations do not depend on a default value: a new derivation from the changed
+#: copy (30-40 s) writes the same modules but for their sources' hash (and the CPU time it
+#: took), so the copy keeps its generated modules with the hash of its own sources.
+KEEP_EQUATIONS = """
+import re
+from pathlib import Path
+from helifmu import equations
+for name in equations.DERIVATIONS_BUILT:
+    path = Path(equations.__file__).parent / "generated" / f"{name}.py"
+    path.write_text(re.sub(r"SOURCE_HASH = '[0-9a-f]+'", f"SOURCE_HASH = {equations.source_hash(name)!r}",
+                           path.read_text()))
+"""
+
+
 def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     """A process that imported a different (broken) helifmu still runs the bundled one,
     and two FMUs built from different code load in one process and each run their own."""
@@ -188,6 +202,7 @@ def test_fmu_runs_its_own_code_beside_another_helifmu(helicopter_fmu, tmp_path):
     shutil.copytree(build_module.PACKAGE, moon / "helifmu")
     variables = moon / "helifmu" / "variables.py"
     variables.write_text(variables.read_text().replace('"g", "m/s2", 9.81', '"g", "m/s2", 1.62'))
+    subprocess.run([sys.executable, "-c", KEEP_EQUATIONS], check=True, env={**os.environ, "PYTHONPATH": str(moon)})
     out = subprocess.run(
         [sys.executable, "-c", "import sys; from helifmu.runtime import build as r; from helifmu.fmi import build as b; "
          "from pathlib import Path; r.PACKAGE = Path(sys.argv[1]); "
