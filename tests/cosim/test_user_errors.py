@@ -152,7 +152,7 @@ def test_a_campaign_whose_runs_fail_exits_1_and_leaves_no_folders(built, tmp_pat
 
 def test_an_interrupted_campaign_leaves_no_folders(built, tmp_path):
     spec = tmp_path / "long.toml"
-    spec.write_text(f'ssp = "{built["HelicopterLoop"]}"\nstop_time = 60.0\nsamples = 400\n'
+    spec.write_text(f'ssp = "{built["HelicopterLoop"]}"\nstop_time = 10.0\nsamples = 400\n'
                     f'[vary]\n"Helicopter.m_F" = {{ uniform = [7, 8] }}\n')
     scratch, env = _campaign_env(tmp_path)
     out = tmp_path / "r.parquet"
