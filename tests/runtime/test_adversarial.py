@@ -1,297 +1,24 @@
-"""Every FMU of the project against an adversarial host, FMI 2.0 and 3.0 in one suite: the
-call tables of Co-Simulation and Model Exchange, what is not provided, NULL and foreign
-pointers, bad resource locations and tokens, bad and foreign states, gaps in time, a
-discarded (2.0) or refused (3.0) step and its roll-back, logging. Each case runs in a forked
-child process (:func:`raw_host.isolated`): a crash or a hang fails the case instead of
-killing the test run. The answers are checked against the standards' own tables (written
-out below, per version), not against the runtime's masks.
-"""
+"""Every FMU of the project against an adversarial host, FMI 2.0 and 3.0 in one suite: what
+is not provided, NULL and foreign pointers, out-of-range value references, bad resource
+locations and tokens, gaps in time and calls out of order, logging; FMI 2.0's refused
+initialization and printf-safe messages, FMI 3.0's directional and adjoint derivatives.
+Each case runs in a forked child process (:func:`raw_host.isolated`): a crash or a hang
+fails the case instead of killing the test run. The call tables are in test_call_tables.py,
+the FMU states and the refused step in test_fmu_states.py."""
 from __future__ import annotations
 
 import ctypes
 import math
 import os
 import shutil
-import struct
 from ctypes import byref, c_bool, c_char_p, c_double, c_int, c_size_t, c_uint32
 
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import fmi2EventInfo
+from fmpy import read_model_description
 from fmpy.fmi3 import fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3UnlockPreemptionCallback
 
-from helifmu.fmi.catalog import every_fmu, fmu_key
-from tests.helpers.raw_host import (DISCARD, ERROR, OK, TERMINATED, WARNING, Crashed, RawFMU, file_uri, isolated,
-                                    play_call_table)
-
-FMUS = {v: [fmu_key(m, kind) for m, kind in every_fmu(v)] for v in (2, 3)}
-EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]
-HELICOPTERS = [k for k in FMUS[2] if k.endswith(("Helicopter", "HelicopterNE"))]
-
-# -- the tables of the standards, per version -------------------------------------------
-
-#: FMI 2.0 co-simulation: the states in which each function may be called (section 4.2.4).
-PHASES2 = ("Instantiated", "InitializationMode", "StepComplete", "StepFailed", "Terminated")
-#: FMI 3.0 Co-Simulation: the Helicopter's refused step is StepMode to the standard
-#: (terminateSimulation = true asks the importer to end); the FMU refuses a further
-#: fmi3DoStep there (the same step cannot succeed).
-STEP_FAILED3 = "StepMode after terminateSimulation"
-PHASES3 = ("Instantiated", "InitializationMode", "StepMode", STEP_FAILED3, "Terminated")
-ALLOWED = {
-    2: {
-        "fmi2SetDebugLogging": set(PHASES2),
-        "fmi2SetupExperiment": {"Instantiated"},
-        "fmi2EnterInitializationMode": {"Instantiated"},
-        "fmi2ExitInitializationMode": {"InitializationMode"},
-        "fmi2Terminate": {"StepComplete", "StepFailed"},
-        "fmi2Reset": set(PHASES2),
-        "fmi2GetReal": {"InitializationMode", "StepComplete", "StepFailed", "Terminated"},
-        "fmi2SetReal": {"Instantiated", "InitializationMode", "StepComplete"},
-        "fmi2GetFMUstate": set(PHASES2),
-        "fmi2SetFMUstate": set(PHASES2),
-        "fmi2DoStep": {"StepComplete"},
-        "fmi2GetStatus": {"StepComplete", "StepFailed", "Terminated"},
-        "fmi2GetRealStatus": {"StepComplete", "StepFailed", "Terminated"},
-        "fmi2GetBooleanStatus": {"StepComplete", "StepFailed", "Terminated"},
-    },
-    3: {
-        "fmi3SetDebugLogging": set(PHASES3),
-        "fmi3EnterInitializationMode": {"Instantiated"},
-        "fmi3ExitInitializationMode": {"InitializationMode"},
-        "fmi3Terminate": {"StepMode", STEP_FAILED3},
-        "fmi3Reset": set(PHASES3),
-        "fmi3GetFloat64": set(PHASES3),
-        "fmi3SetFloat64": {"Instantiated", "InitializationMode", "StepMode", STEP_FAILED3},
-        "fmi3GetFMUState": set(PHASES3),
-        "fmi3SetFMUState": set(PHASES3),
-        "fmi3DoStep": {"StepMode"},
-        "fmi3EnterEventMode": set(),       # hasEventMode = false
-        "fmi3EnterStepMode": set(),
-        "fmi3UpdateDiscreteStates": set(),
-        "fmi3GetContinuousStateDerivatives": set(),   # Model Exchange only
-    },
-}
-PHASES = {2: PHASES2, 3: PHASES3}
-#: Where a step was refused, and the phase a good instance steps in.
-STEP_FAILED = {2: "StepFailed", 3: STEP_FAILED3}
-STEPPING = {2: "StepComplete", 3: "StepMode"}
-REFUSALS = {2: ("{function}: not allowed in state {phase}",),
-            3: ("{function}: not allowed in state {phase}", "{function}: the instance is Co-Simulation")}
-#: What a refused step returns: FMI 2.0 fmi2Discard; FMI 3.0 fmi3Warning, eventHandlingNeeded
-#: false, terminateSimulation true.
-REFUSED_STEP = {2: DISCARD, 3: (WARNING, False, True)}
-
-#: Model Exchange: the states in which each function may be called (FMI 2.0 section 3.2.3,
-#: FMI 3.0 section 3.2).
-ME_PHASES = ("Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated")
-ME_ALLOWED = {
-    2: {
-        "fmi2SetTime": {"ContinuousTimeMode"},   # in Event Mode only without continuous states (condition 8)
-        "fmi2SetContinuousStates": {"ContinuousTimeMode"},
-        "fmi2GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi2GetDerivatives": {"EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi2GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi2GetNominalsOfContinuousStates": {"Instantiated", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi2EnterEventMode": {"EventMode", "ContinuousTimeMode"},
-        "fmi2NewDiscreteStates": {"EventMode"},
-        "fmi2EnterContinuousTimeMode": {"EventMode"},
-        "fmi2CompletedIntegratorStep": {"ContinuousTimeMode"},
-        "fmi2Terminate": {"EventMode", "ContinuousTimeMode"},
-        "fmi2DoStep": set(),
-    },
-    3: {
-        "fmi3SetTime": {"ContinuousTimeMode"},          # section 3.2.1
-        "fmi3SetContinuousStates": {"ContinuousTimeMode"},
-        "fmi3GetContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi3GetContinuousStateDerivatives": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi3GetEventIndicators": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi3GetNominalsOfContinuousStates": {"InitializationMode", "EventMode", "ContinuousTimeMode",
-                                              "Terminated"},
-        "fmi3EnterEventMode": {"ContinuousTimeMode"},   # (and Step Mode with eventModeUsed)
-        "fmi3UpdateDiscreteStates": {"EventMode"},
-        "fmi3EnterContinuousTimeMode": {"EventMode"},
-        "fmi3CompletedIntegratorStep": {"ContinuousTimeMode"},
-        "fmi3GetDirectionalDerivative": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi3GetAdjointDerivative": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
-        "fmi3Terminate": {"EventMode", "ContinuousTimeMode"},
-        "fmi3DoStep": set(),
-    },
-}
-ME = [(2, "native/Helicopter"), (3, "fmi3/Helicopter")]
-ME_KIND = {2: 0, 3: "me"}
-
-
-@pytest.fixture(scope="session")
-def unzipped(built, tmp_path_factory):
-    root = tmp_path_factory.mktemp("adversarial")
-    return {key: extract(str(built[key]), unzipdir=str(root / key.replace("/", "_"))) for _, key in EVERY}
-
-
-def _enter_initialization(fmu: RawFMU, c) -> int:
-    if fmu.version == 2:
-        return fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) or fmu.lib.fmi2EnterInitializationMode(c)
-    return fmu.lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0)
-
-
-def _initialized(fmu: RawFMU) -> list:
-    """What :meth:`RawFMU.init` returns when every call succeeds."""
-    return [OK] * (4 if fmu.version == 2 else 3)
-
-
-def _into(fmu: RawFMU, phase: str):
-    """A new Co-Simulation instance in *phase*."""
-    c = fmu.instantiate()
-    assert c, fmu.messages()
-    if phase == "Instantiated":
-        return c
-    if phase == "InitializationMode":
-        assert _enter_initialization(fmu, c) == OK
-        return c
-    failed = phase == STEP_FAILED[fmu.version]
-    values = dict(q5=1.5707, u5=1.0) if failed else {}
-    assert fmu.init(c, **values) == _initialized(fmu), fmu.messages()
-    if failed:
-        got = fmu.step(c, 0.0, 0.01)
-        assert (got if fmu.version == 2 else got[:3]) == REFUSED_STEP[fmu.version], fmu.messages()
-    if phase == "Terminated":
-        assert fmu.f("Terminate")(c) == OK
-    return c
-
-
-def _call(fmu: RawFMU, c, function: str, state=None) -> int:
-    """*function* (of either version) with valid arguments."""
-    lib = fmu.lib
-    vr = (c_uint32 * 1)(next(v.valueReference for v in fmu.md.modelVariables if v.causality in ("input", "output")))
-    inputs = [v.name for v in fmu.md.modelVariables if v.causality == "input"]
-    value, status, out = (c_double * 1)(1.0), c_int(), c_double()
-    flags, x = [c_bool() for _ in range(5)], (c_double * 16)()
-    return {
-        "fmi2SetDebugLogging": lambda: lib.fmi2SetDebugLogging(c, 1, 0, None),
-        "fmi2SetupExperiment": lambda: lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
-        "fmi2EnterInitializationMode": lambda: lib.fmi2EnterInitializationMode(c),
-        "fmi2ExitInitializationMode": lambda: lib.fmi2ExitInitializationMode(c),
-        "fmi2Terminate": lambda: lib.fmi2Terminate(c),
-        "fmi2Reset": lambda: lib.fmi2Reset(c),
-        "fmi2GetReal": lambda: lib.fmi2GetReal(c, vr, 1, value),
-        "fmi2SetReal": lambda: fmu.set(c, **{inputs[0]: 1.0}) if inputs else lib.fmi2SetReal(c, vr, 1, value),
-        "fmi2GetFMUstate": lambda: fmu.get_state(c)[0],
-        "fmi2SetFMUstate": lambda: lib.fmi2SetFMUstate(c, state),
-        "fmi2DoStep": lambda: lib.fmi2DoStep(c, 0.0, 0.01, 1),
-        "fmi2GetStatus": lambda: lib.fmi2GetStatus(c, 0, byref(status)),
-        "fmi2GetRealStatus": lambda: lib.fmi2GetRealStatus(c, 2, byref(out)),
-        "fmi2GetBooleanStatus": lambda: lib.fmi2GetBooleanStatus(c, TERMINATED, byref(status)),
-        "fmi3SetDebugLogging": lambda: lib.fmi3SetDebugLogging(c, True, 0, None),
-        "fmi3EnterInitializationMode": lambda: lib.fmi3EnterInitializationMode(c, False, 0.0, 0.0, False, 0.0),
-        "fmi3ExitInitializationMode": lambda: lib.fmi3ExitInitializationMode(c),
-        "fmi3Terminate": lambda: lib.fmi3Terminate(c),
-        "fmi3Reset": lambda: lib.fmi3Reset(c),
-        "fmi3GetFloat64": lambda: lib.fmi3GetFloat64(c, vr, 1, x, 1),
-        "fmi3SetFloat64": lambda: fmu.set(c, **{inputs[0]: 1.0}) if inputs else lib.fmi3SetFloat64(c, vr, 1, x, 1),
-        "fmi3GetFMUState": lambda: fmu.get_state(c)[0],
-        "fmi3SetFMUState": lambda: lib.fmi3SetFMUState(c, state),
-        "fmi3DoStep": lambda: fmu.step(c, 0.0, 0.01)[0],
-        "fmi3EnterEventMode": lambda: lib.fmi3EnterEventMode(c),
-        "fmi3EnterStepMode": lambda: lib.fmi3EnterStepMode(c),
-        "fmi3UpdateDiscreteStates": lambda: lib.fmi3UpdateDiscreteStates(c, *(byref(f) for f in flags), byref(out)),
-        "fmi3GetContinuousStateDerivatives": lambda: lib.fmi3GetContinuousStateDerivatives(c, x, 13),
-    }[function]()
-
-
-def _call_table(fmu_file, unzip_dir):
-    fmu = RawFMU(fmu_file, unzip_dir)
-    v = fmu.version
-    phases = PHASES[v] if fmu.name in ("Helicopter", "HelicopterNE") else \
-        [p for p in PHASES[v] if p != STEP_FAILED[v]]   # only the Helicopter can discard a step
-
-    def recover(c, function, phase):   # refused or not, the instance goes on: reset, initialize, step
-        assert fmu.f("Reset")(c) == OK, (function, phase, fmu.messages())
-        assert fmu.init(c) == _initialized(fmu), (function, phase)
-        stepped = fmu.step(c, 0.0, 0.01)
-        assert (stepped == OK if v == 2 else stepped[:3] == (OK, False, False)), (function, phase)
-        fmu.f("FreeInstance")(c)
-
-    return play_call_table(fmu, ALLOWED[v], phases, lambda phase: _into(fmu, phase),
-                           lambda c, function, state: _call(fmu, c, function, state), recover, refusals=REFUSALS[v])
-
-
-@pytest.mark.parametrize("version, key", EVERY)
-def test_the_call_table(built, unzipped, version, key):
-    """Every function of the version's table in every phase: refused with an Error status
-    and a message naming the function and the phase exactly where the standard (or the
-    FMU's capabilities: no event mode in FMI 3.0 Co-Simulation) does not allow it."""
-    assert isolated(_call_table, built[key], unzipped[key]) == []
-
-
-def _me_into(fmu: RawFMU, phase: str):
-    c = fmu.instantiate(kind=ME_KIND[fmu.version])
-    assert c, fmu.messages()
-    if phase == "Instantiated":
-        return c
-    assert _enter_initialization(fmu, c) == OK
-    if phase == "InitializationMode":
-        return c
-    assert fmu.f("ExitInitializationMode")(c) == OK
-    if phase == "ContinuousTimeMode":
-        assert fmu.f("EnterContinuousTimeMode")(c) == OK
-    if phase == "Terminated":
-        assert fmu.f("Terminate")(c) == OK
-    return c
-
-
-def _me_call(fmu: RawFMU, c, function: str) -> int:
-    n = 13 if fmu.version == 3 else fmu.md.numberOfContinuousStates
-    x = (c_double * n)(*[0.0] * n)
-    two = (c_int(), c_int()) if fmu.version == 2 else (c_bool(), c_bool())
-    flags, t = [c_bool() for _ in range(5)], c_double()
-    lib = fmu.lib
-    return {
-        "fmi2SetTime": lambda: lib.fmi2SetTime(c, 0.0),
-        "fmi2SetContinuousStates": lambda: lib.fmi2SetContinuousStates(c, x, n),
-        "fmi2GetContinuousStates": lambda: lib.fmi2GetContinuousStates(c, x, n),
-        "fmi2GetDerivatives": lambda: lib.fmi2GetDerivatives(c, x, n),
-        "fmi2GetEventIndicators": lambda: lib.fmi2GetEventIndicators(c, None, 0),
-        "fmi2GetNominalsOfContinuousStates": lambda: lib.fmi2GetNominalsOfContinuousStates(c, x, n),
-        "fmi2EnterEventMode": lambda: lib.fmi2EnterEventMode(c),
-        "fmi2NewDiscreteStates": lambda: lib.fmi2NewDiscreteStates(c, byref(fmi2EventInfo())),
-        "fmi2EnterContinuousTimeMode": lambda: lib.fmi2EnterContinuousTimeMode(c),
-        "fmi2CompletedIntegratorStep": lambda: lib.fmi2CompletedIntegratorStep(c, 1, *(byref(f) for f in two)),
-        "fmi2Terminate": lambda: lib.fmi2Terminate(c),
-        "fmi2DoStep": lambda: lib.fmi2DoStep(c, 0.0, 0.01, 1),
-        "fmi3SetTime": lambda: lib.fmi3SetTime(c, 0.0),
-        "fmi3SetContinuousStates": lambda: lib.fmi3SetContinuousStates(c, x, n),
-        "fmi3GetContinuousStates": lambda: lib.fmi3GetContinuousStates(c, x, n),
-        "fmi3GetContinuousStateDerivatives": lambda: lib.fmi3GetContinuousStateDerivatives(c, x, n),
-        "fmi3GetEventIndicators": lambda: lib.fmi3GetEventIndicators(c, None, 0),
-        "fmi3GetNominalsOfContinuousStates": lambda: lib.fmi3GetNominalsOfContinuousStates(c, x, n),
-        "fmi3EnterEventMode": lambda: lib.fmi3EnterEventMode(c),
-        "fmi3UpdateDiscreteStates": lambda: lib.fmi3UpdateDiscreteStates(c, *(byref(f) for f in flags), byref(t)),
-        "fmi3EnterContinuousTimeMode": lambda: lib.fmi3EnterContinuousTimeMode(c),
-        "fmi3CompletedIntegratorStep": lambda: lib.fmi3CompletedIntegratorStep(c, True, *(byref(f) for f in two)),
-        "fmi3GetDirectionalDerivative": lambda: fmu.partials(c, ["der(u4)"], ["q4"], [1.0])[0],
-        "fmi3GetAdjointDerivative": lambda: fmu.partials(c, ["der(u4)"], ["q4"], [1.0], adjoint=True)[0],
-        "fmi3Terminate": lambda: lib.fmi3Terminate(c),
-        "fmi3DoStep": lambda: fmu.step(c, 0.0, 0.01)[0],
-    }[function]()
-
-
-def _me_call_table(fmu_file, unzip_dir):
-    fmu = RawFMU(fmu_file, unzip_dir)
-
-    def recover(c, function, phase):
-        assert fmu.f("Reset")(c) == OK
-        fmu.f("FreeInstance")(c)
-
-    return play_call_table(fmu, ME_ALLOWED[fmu.version], ME_PHASES, lambda phase: _me_into(fmu, phase),
-                           lambda c, function, state: _me_call(fmu, c, function), recover, strict=True)
-
-
-@pytest.mark.parametrize("version, key", ME)
-def test_the_model_exchange_call_table(built, unzipped, version, key):
-    """The Model Exchange instance of the Helicopter against the version's table: every
-    function allowed exactly where the standard allows it (at a level state, where every
-    call succeeds), refused with a message elsewhere; no co-simulation step in Model
-    Exchange."""
-    assert isolated(_me_call_table, built[key], unzipped[key]) == []
+from tests.helpers.phases import EVERY, HELICOPTERS, ME_KIND, STEPPING, enter_initialization, initialized, into
+from tests.helpers.raw_host import ERROR, OK, TERMINATED, Crashed, RawFMU, file_uri, isolated
 
 
 def _not_provided_calls(fmu: RawFMU, c) -> list:
@@ -340,7 +67,7 @@ def _null_calls(fmu: RawFMU, c) -> list:
 
 def _not_provided(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    c = _into(fmu, STEPPING[fmu.version])
+    c = into(fmu, STEPPING[fmu.version])
     out = []
     for call in _not_provided_calls(fmu, c):
         fmu.log.clear()
@@ -368,7 +95,7 @@ def test_what_is_not_provided_and_null_arguments_are_errors(built, unzipped, ver
 
 def _value_references(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
-    c = _into(fmu, STEPPING[fmu.version])
+    c = into(fmu, STEPPING[fmu.version])
     n = len(fmu.md.modelVariables)          # FMI 3.0: the table and time, time's is n - 1
     m = (1,) if fmu.version == 3 else ()    # FMI 3.0: nValues
     out = (c_double * 2)(7.0, 7.0)
@@ -421,7 +148,7 @@ def _instantiate_cases(fmu_file, unzip_dir, workdir):
         (it all worked, it was instantiated, the messages)."""
         fmu.log.clear()
         c = fmu.instantiate(**kw)
-        ok = bool(c) and fmu.init(c) == _initialized(fmu)
+        ok = bool(c) and fmu.init(c) == initialized(fmu)
         if c and (fmu.version == 2 or kw.get("kind") != "me"):
             ok = ok and fmu.do_step(c, 0.0, 0.01) == OK
         if c:
@@ -490,98 +217,12 @@ def test_instantiate_with_any_location_token_or_interface(built, unzipped, versi
             assert r[label][0], (label, r[label])   # the native FMU reads nothing from there
 
 
-def _bad_phase(fmu, c, blob):
-    """Every int32 that holds the phase 4 (StepComplete) set to 7: refused."""
-    refused = []
-    for offset in range(0, len(blob) - 3, 4):
-        if struct.unpack_from("<i", blob, offset)[0] == 4:
-            data = bytearray(blob)
-            struct.pack_into("<i", data, offset, 7)
-            refused.append(fmu.deserialize(c, bytes(data))[0] == ERROR)
-    return bool(refused) and any(refused)
-
-
-def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir=None):
-    fmu, other = RawFMU(fmu_file, unzip_dir), RawFMU(other_file, other_dir)
-    stepping = STEPPING[fmu.version]
-    c, d = _into(fmu, stepping), _into(other, stepping)
-    results = {}
-    status, s = fmu.get_state(c)
-    results["get"] = status == OK and s is not None
-    status, same = fmu.get_state(c, s)                      # given back: reused
-    results["reuse"] = status == OK and same == s
-    status, blob = fmu.serialize(c, s)
-    results["serialize"] = status == OK and len(blob) > 0
-    status, after = fmu.free_state(c, s)
-    results["free sets NULL"] = status == OK and after is None
-    results["free twice"] = fmu.free_state(c, s)[0] == ERROR            # the stale pointer
-    set_state = fmu.f("SetFMUState" if fmu.version == 3 else "SetFMUstate")
-    results["set freed"] = set_state(c, s) == ERROR
-    results["set NULL"] = set_state(c, None) == ERROR
-    results["set garbage"] = set_state(c, 0xDEADBEEF) == ERROR
-    results["get into garbage"] = fmu.get_state(c, 0xDEADBEEF)[0] == ERROR
-    _, foreign = other.get_state(d)
-    results["set another FMU's state"] = set_state(c, foreign) == ERROR
-    _, foreign_blob = other.serialize(d, foreign)
-    results["deserialize another FMU's bytes"] = (fmu.deserialize(c, foreign_blob)[0] == ERROR and "not of this FMU"
-                                                  in (fmu.last() if fmu.version == 2 else fmu.messages()))
-    if twin_file:   # FMI 3.0: the FMI 2.0 twin's state, the same model, another FMU
-        twin = RawFMU(twin_file, twin_dir)
-        e = twin.instantiate()
-        assert twin.init(e) == [OK] * 4
-        _, twin_state = twin.get_state(e)
-        _, twin_blob = twin.serialize(e, twin_state)
-        results["deserialize the FMI 2.0 twin's bytes"] = fmu.deserialize(c, twin_blob)[0] == ERROR
-        twin.lib.fmi2FreeInstance(e)
-    bad = {"empty": b"", "short": blob[:10], "truncated": blob[:-8], "longer": blob + b"\0" * 8,
-           "random": os.urandom(len(blob)), "zeros": bytes(len(blob))}
-    # the right header with values that cannot be: NaN (the first value, after the 160
-    # bytes of the header of runtime/runtime.h)
-    nan = bytearray(blob)
-    struct.pack_into("d", nan, 160, math.nan)
-    bad["nan value"] = bytes(nan)
-    for label, data in bad.items():
-        results[f"deserialize {label}"] = fmu.deserialize(c, data)[0] == ERROR
-    if fmu.version == 2:   # an impossible phase
-        results["phase"] = _bad_phase(fmu, c, blob)
-    # after all that the instance and the interpreter work: restore a good state, step on
-    status, s = fmu.deserialize(c, blob)
-    results["deserialize good"] = status == OK and set_state(c, s) == OK
-    results["still steps"] = fmu.do_step(c, 0.0, 0.01) == OK
-    if fmu.version == 2:
-        e = fmu.instantiate("another")
-        results["still instantiates"] = bool(e) and fmu.init(e) == [OK] * 4
-        fmu.lib.fmi2FreeInstance(e)
-    fmu.f("FreeInstance")(c)
-    other.f("FreeInstance")(d)
-    return results
-
-
-#: Another FMU of the same version whose states must be refused: (for any FMU, for that one).
-OTHER = {2: ("native/Controller", "Controller"), 3: ("fmi3/Controller", "fmi3/References")}
-
-
-@pytest.mark.parametrize("version, key", EVERY)
-def test_fmu_states_bad_foreign_and_freed(built, unzipped, version, key):
-    """FMU states as the standards say (freed sets NULL, a given state is reused) and every
-    bad one refused with an Error: freed, NULL, garbage, another FMU's (in memory and
-    serialized; FMI 3.0: the FMI 2.0 twin's), bytes that are not a state, a state with
-    values that cannot be; the instance (and the embedded interpreter) work afterwards."""
-    other = OTHER[version][key == OTHER[version][0]]
-    twin = ()
-    if version == 3:
-        native = f"native/{key.split('/')[1]}"
-        twin = (built[native], extract(str(built[native])))
-    results = isolated(_states, built[key], unzipped[key], built[other], unzipped[other], *twin)
-    assert all(results.values()), {k: v for k, v in results.items() if not v}
-
-
 def _time_and_order(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
     v, step = fmu.version, fmu.do_step
     results = {}
     c = fmu.instantiate()
-    assert fmu.init(c, start=1e8) == _initialized(fmu)
+    assert fmu.init(c, start=1e8) == initialized(fmu)
     if v == 2:
         results["step at 1e8"] = step(c, 1e8, 0.01) == OK
     else:
@@ -598,14 +239,14 @@ def _time_and_order(fmu_file, unzip_dir):
         results["setupExperiment mid-run"] = fmu.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == ERROR
         results["enter initialization mid-run"] = fmu.lib.fmi2EnterInitializationMode(c) == ERROR
     else:
-        results["enter initialization mid-run"] = _enter_initialization(fmu, c) == ERROR
+        results["enter initialization mid-run"] = enter_initialization(fmu, c) == ERROR
     results["exit initialization twice"] = fmu.f("ExitInitializationMode")(c) == ERROR
     results["terminate"] = fmu.f("Terminate")(c) == OK
     results["terminate twice"] = fmu.f("Terminate")(c) == ERROR
     results["step after terminate"] = step(c, 1e8 + 0.02, 0.01) == ERROR
     if v == 2:
         results["set after terminate"] = fmu.set(c, **{fmu.md.modelVariables[0].name: 1.0}) == ERROR
-    results["reset"] = fmu.f("Reset")(c) == OK and fmu.init(c) == _initialized(fmu)
+    results["reset"] = fmu.f("Reset")(c) == OK and fmu.init(c) == initialized(fmu)
     if v == 3:
         enter = fmu.lib.fmi3EnterInitializationMode
         results["bad experiment"] = (fmu.lib.fmi3Reset(c) == OK and enter(c, True, -1.0, 0.0, False, 0.0) == ERROR
@@ -624,55 +265,6 @@ def test_call_order_and_communication_points(built, unzipped, version, key):
     assert all(results.values()), {k: v for k, v in results.items() if not v}
 
 
-def _refused_step(fmu_file, unzip_dir, early_return):
-    """Steps to the singularity; FMI 2.0 fmi2Discard, FMI 3.0 fmi3Warning with
-    terminateSimulation; then a roll-back and a smaller step."""
-    fmu = RawFMU(fmu_file, unzip_dir)
-    v = fmu.version
-    c = fmu.instantiate(early_return=early_return)
-    assert fmu.init(c, q5=1.5, u5=1.0, omega_MR=0.0) == _initialized(fmu)
-    results, t, saved = {}, 0.0, None
-    for _ in range(100):
-        saved = fmu.get_state(c, saved)[1]
-        got = fmu.step(c, t, 0.01)
-        if (got if v == 2 else got[0]) != OK:
-            break
-        t += 0.01
-    if v == 2:
-        results["discard"] = got == DISCARD and "singularity" in fmu.last()
-        results["terminated"] = fmu.boolean_status(c) == (OK, 1)
-        results["last successful time"] = fmu.real_status(c) == (OK, pytest.approx(t))
-    else:
-        results["warning, terminateSimulation"] = got[:3] == REFUSED_STEP[3] and "singularity" in fmu.messages()
-        results["earlyReturn as allowed"] = got[3] == early_return
-        results["lastSuccessfulTime"] = got[4] == pytest.approx(t) and fmu.get(c, "time") == (OK, [pytest.approx(t)])
-    results["outputs finite"] = all(map(math.isfinite, fmu.get(c, "q5", "u5", "q1")[1]))
-    if v == 3:
-        results["inputs can be set"] = fmu.set(c, f_MR3=1.0) == OK
-    results["no step after it"] = fmu.do_step(c, t, 0.001) == ERROR
-    # a master that rolls back: the saved state, a smaller step, on
-    if v == 2:
-        results["rollback"] = fmu.lib.fmi2SetFMUstate(c, saved) == OK and fmu.boolean_status(c) == (OK, 0)
-        results["smaller step"] = fmu.step(c, t, 0.0005) == OK   # q5 stays short of pi/2
-    else:
-        results["rollback"] = fmu.lib.fmi3SetFMUState(c, saved) == OK
-        results["smaller step"] = fmu.step(c, t, 0.0005)[:3] == (OK, False, False)
-    results["terminate"] = fmu.f("Terminate")(c) == OK
-    fmu.f("FreeInstance")(c)
-    return results
-
-
-@pytest.mark.parametrize("version, key, early_return", [(2, key, False) for key in HELICOPTERS] +
-                         [(3, "fmi3/Helicopter", False), (3, "fmi3/Helicopter", True)])
-def test_a_refused_step_ends_the_run_and_can_be_rolled_back(built, unzipped, version, key, early_return):
-    """FMI 2.0: fmi2Discard, the run terminated, the last successful time; FMI 3.0
-    (earlyReturn allowed or not): fmi3Warning with terminateSimulation, earlyReturn only if
-    allowed, lastSuccessfulTime and time, inputs may still be set. Both: outputs finite, no
-    further step, a roll-back and a smaller step work."""
-    results = isolated(_refused_step, built[key], unzipped[key], early_return)
-    assert all(results.values()), {k: v for k, v in results.items() if not v}
-
-
 def _logging_off(fmu_file, unzip_dir):
     fmu = RawFMU(fmu_file, unzip_dir)
     c = fmu.instantiate(logging=False)
@@ -685,7 +277,7 @@ def _logging_off(fmu_file, unzip_dir):
         c = fmu.instantiate()
     else:
         c = fmu.instantiate(callbacks=None)
-    ok = bool(c) and fmu.init(c) == _initialized(fmu) and fmu.do_step(c, 0.0, -1.0) == ERROR
+    ok = bool(c) and fmu.init(c) == initialized(fmu) and fmu.do_step(c, 0.0, -1.0) == ERROR
     fmu.f("FreeInstance")(c)
     return errors, ok
 
@@ -739,15 +331,6 @@ def test_messages_are_safe_printf_formats(built, unzipped, tmp_path):
     assert all(m.replace(b"%%", b"").count(b"%") == 0 for m in raw), raw
 
 
-def test_fmpy_simulate_ends_at_the_refused_step(built):
-    """fmpy's FMI 3.0 loop stops at terminateSimulation: a result up to the last good time,
-    no exception."""
-    from fmpy import simulate_fmu
-    r = simulate_fmu(built["fmi3/Helicopter"], stop_time=2.0, output_interval=0.01,
-                     start_values={"q5": 1.5, "u5": 1.0, "omega_MR": 0.0})
-    assert 0.0 < r["time"][-1] < 0.2 and all(abs(r["q5"]) < math.pi / 2)
-
-
 def _partials(fmu_file, unzip_dir):
     """The Jacobian of the state derivatives by states and inputs, column by column
     (directional), row by row (adjoint) and by central differences of
@@ -785,7 +368,7 @@ def _partials(fmu_file, unzip_dir):
                                                        (c_uint32 * 1)(fmu.vr["q4"]), 1, (c_double * 1)(1.0), 2,
                                                        (c_double * 1)(), 1)
     fmu.lib.fmi3FreeInstance(c)
-    cs = _into(fmu, "StepMode")
+    cs = into(fmu, "StepMode")
     refused = fmu.partials(cs, ["u4"], ["q4"], [1.0])[0]
     fmu.lib.fmi3FreeInstance(cs)
     return by_column, by_row, mixed, differences, wrong_sizes, refused

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
-from tests.runtime.test_adversarial import FMUS
+from tests.helpers.phases import FMUS
 
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10.0, 10.0),
                    st.sampled_from([0.0, -0.0, 1e308, -1e308, 1.7e308, 5e-324, 1e154, 1e9, 1e10]))
