@@ -74,9 +74,9 @@ def _layer(module: str) -> str | None:
     return parts[1] if len(parts) > 1 else None   # the package itself: no layer
 
 
-def _cycles() -> list[list[str]]:
+def _cycles(graph=GRAPH) -> list[list[str]]:
     """The strongly connected components of more than one module (Tarjan)."""
-    edges = {m: {t for t, _ in GRAPH[m] if t in MODULES and t != m} for m in MODULES}
+    edges = {m: {t for t, _ in graph[m] if t in graph and t != m} for m in graph}
     index, low, stack, on, out = {}, {}, [], set(), []
 
     def visit(v):
@@ -112,27 +112,61 @@ def test_the_graph_is_read():
     assert sum(len(v) for v in GRAPH.values()) > 50
 
 
+def test_imports_are_read_inside_functions_and_relative(tmp_path):
+    path = tmp_path / "fake.py"
+    path.write_text("import os\nimport helifmu.paths\nfrom .. import errors\nfrom ..errors import UserError\n\n"
+                    "def f():\n    from ...elsewhere import x\n    from ..errors import _hidden\n")
+    assert sorted(_imports("helifmu.cosim.fake", path), key=str) == [
+        ("helifmu.errors", "UserError"), ("helifmu.errors", "_hidden"), ("helifmu.errors", None),
+        ("helifmu.paths", None)]
+
+
+def test_each_rule_names_the_importer_the_imported_and_the_rule():
+    """The checks themselves, on a made-up package: a cycle, a private name, an import up the
+    layers, a module in no layer, a Python module in runtime/."""
+    modules = {m: Path(m.replace(".", "/") + ".py") for m in (
+        "helifmu.errors", "helifmu.models.a", "helifmu.cosim.b", "helifmu.cosim.c", "helifmu.odd", "helifmu.runtime.x")}
+    graph = {m: [] for m in modules}
+    graph["helifmu.models.a"] = [("helifmu.cosim.b", None), ("helifmu.errors", "_hidden")]
+    graph["helifmu.cosim.b"] = [("helifmu.cosim.c", None)]
+    graph["helifmu.cosim.c"] = [("helifmu.cosim.b", None), ("helifmu.errors", "UserError")]
+    assert _cycle_messages(graph) == ["import cycle between helifmu.cosim.b, helifmu.cosim.c: "
+                                      "helifmu.cosim.b imports helifmu.cosim.c; helifmu.cosim.c imports helifmu.cosim.b"]
+    assert _private_imports(graph) == ["helifmu.models.a imports _hidden from helifmu.errors: another module's "
+                                       "_private name"]
+    assert _down_the_layers(modules, graph) == [
+        "helifmu.models.a imports helifmu.cosim.b: up the layers (models is below cosim)",
+        "helifmu.odd: in no layer of LAYERS", "helifmu.runtime.x: a Python module in runtime/, a layer of C only"]
+
+
 @pytest.mark.xfail(strict=False, reason="today's tree: master <-> loopcli (engineer A removes it; "
                                         "drop this mark after the merge)")
 def test_no_cycle_between_modules():
-    cycles = _cycles()
-    assert not cycles, "\n".join(
-        "import cycle between " + ", ".join(c) + ": " + "; ".join(
-            sorted({f"{m} imports {t}" for m in c for t, _ in GRAPH[m] if t in c and t != m})) for c in cycles)
+    wrong = _cycle_messages()
+    assert not wrong, "\n".join(wrong)
+
+
+def _cycle_messages(graph=GRAPH) -> list[str]:
+    return ["import cycle between " + ", ".join(c) + ": " + "; ".join(
+            sorted({f"{m} imports {t}" for m in c for t, _ in graph[m] if t in c and t != m})) for c in _cycles(graph)]
 
 
 @pytest.mark.xfail(strict=False, reason="today's tree: campaign imports master._Component (engineer A "
                                         "removes it; drop this mark after the merge)")
 def test_no_import_of_another_modules_private_name():
-    wrong = [f"{m} imports {name} from {t}: another module's _private name"
-             for m, imports in GRAPH.items() for t, name in imports
-             if name and name.startswith("_") and not name.startswith("__") and t != m]
+    wrong = _private_imports()
     assert not wrong, "\n".join(wrong)
 
 
-def _down_the_layers() -> list[str]:
+def _private_imports(graph=GRAPH) -> list[str]:
+    return [f"{m} imports {name} from {t}: another module's _private name"
+            for m, imports in graph.items() for t, name in imports
+            if name and name.startswith("_") and not name.startswith("__") and t != m]
+
+
+def _down_the_layers(modules=MODULES, graph=GRAPH) -> list[str]:
     wrong = []
-    for m, path in MODULES.items():
+    for m, path in modules.items():
         layer = _layer(m)
         if layer is None:
             continue
@@ -141,7 +175,7 @@ def _down_the_layers() -> list[str]:
             continue
         if layer in C_ONLY and path.name != "__init__.py":
             wrong.append(f"{m}: a Python module in {layer}/, a layer of C only")
-        for t, _ in GRAPH[m]:
+        for t, _ in graph[m]:
             target = _layer(t)
             if target is not None and target in RANK and RANK[target] > RANK[layer]:
                 wrong.append(f"{m} imports {t}: up the layers ({layer} is below {target})")
