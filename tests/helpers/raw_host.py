@@ -68,7 +68,8 @@ def _declared(md, unzip_dir: Path, version: int) -> SimpleNamespace:
             fmu = cls(guid=md.guid, unzipDirectory=str(unzip_dir), modelIdentifier=name, libraryPath=library)
         except AttributeError:   # a Co-Simulation-only binary: no Model Exchange functions
             continue
-        functions.update(fmu._functions)
+        prefix = f"fmi{version}"   # fmpy declared each of its methods' C function on fmu.dll
+        functions.update({n: getattr(fmu.dll, n) for n in dir(cls) if n.startswith(prefix) and n not in functions})
     return SimpleNamespace(**functions)
 
 
