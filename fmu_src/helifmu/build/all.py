@@ -82,7 +82,7 @@ def build_all(out_dir: Path, names=None, data=None, kinds=("python", "native", "
     return built
 
 
-def _main(argv, default_out: Path, default_data: dict) -> int:
+def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
     from ..cli import HelpFormatter
     from ..errors import UserError
 
@@ -123,15 +123,18 @@ def _main(argv, default_out: Path, default_data: dict) -> int:
         raise UserError(str(e)) from None
     for fmu in built:
         print(f"built {fmu}")
+    for step in also:   # what the command builds beside the FMUs (the compiled loop of helifmu-loop)
+        print(step())
     for sub in ("", "native", "fmi3"):   # where the README's commands write their results
         (Path(args.out) / "results" / sub).mkdir(parents=True, exist_ok=True)
     return 0
 
 
-def main(argv=None, default_out: Path = Path("models"), default_data: dict | None = None) -> int:
+def main(argv=None, default_out: Path = Path("models"), default_data: dict | None = None, also=()) -> int:
     """The command ``build_fmu.py``: *default_out* is ``--out``'s default, *default_data* the
-    data files' (``{"references": ...}``, default *default_out*/references.csv)."""
+    data files' (``{"references": ...}``, default *default_out*/references.csv); *also* the
+    further builds after the FMUs, each a function returning the line it prints."""
     from ..cli import run
 
     default_data = default_data or {"references": Path(default_out) / "references.csv"}
-    return run("build_fmu.py", lambda a: _main(a, Path(default_out), default_data), argv)
+    return run("build_fmu.py", lambda a: _main(a, Path(default_out), default_data, also), argv)

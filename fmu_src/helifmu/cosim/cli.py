@@ -12,7 +12,7 @@ import math
 import sys
 from pathlib import Path
 
-from ..cli import HelpFormatter, deferred_interrupt, named_numbers
+from ..cli import HelpFormatter, deferred_interrupt, named_numbers, run
 from ..errors import UserError
 from ..report.figure import plot
 from ..paths import MODELS_ENV, models_dir
@@ -160,3 +160,8 @@ def run_loop(argv) -> int:
     print(f"{result.n_steps} steps of {args.step_size:g} s in {wall:.3f} s wall "
           f"time ({span / max(wall, 1e-9):.0f}x real time, {result.engine} engine)\n" + "\n".join(lines))
     return 1 if result.stopped else 0
+
+
+def main(argv=None) -> int:
+    """``helifmu-loop`` (also ``python -m helifmu.cosim``)."""
+    return run("helifmu-loop", run_loop, argv)

@@ -22,7 +22,6 @@ component at every communication point, named ``Component.variable``.
 from __future__ import annotations
 
 import shutil
-import sys
 import tempfile
 import time as _time
 from dataclasses import dataclass
@@ -230,14 +229,3 @@ def whole_steps(start: float, stop: float, h: float) -> int:
         raise UserError(f"step size {h!r} s does not divide the run from {start!r} to {stop!r} s "
                         f"({(stop - start) / h:.2f} steps): choose one that does, or another stop time")
     return n_steps
-
-
-def main(argv=None) -> int:
-    """``helifmu-loop`` (:mod:`helifmu.cosim.cli`)."""
-    from ..cli import run
-    from .cli import run_loop
-    return run("helifmu-loop", run_loop, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
