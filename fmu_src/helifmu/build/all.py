@@ -21,7 +21,7 @@ from ..paths import FMI_HEADERS
 from .fmu import build_fmu, find_compilers, left_out
 
 
-#: Components of the closed loop in their Gauss–Seidel order (see helifmu.master).
+#: Components of the closed loop in their Gauss–Seidel order (see helifmu.cosim.master).
 LOOP = ("Controller", "Helicopter", "References")
 #: Plant parameters that the mismatch parameter sets scale (masses and inertias).
 MISMATCHED = ("m_F", "m_MR", "I_F11", "I_F22", "I_F33", "I_MR11")
