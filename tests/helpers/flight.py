@@ -1,6 +1,8 @@
 """Fly the Controller and Helicopter FMUs through fmpy, Gauss–Seidel at a fixed step, with the
-references set directly (a step table needs no References FMU), and measure what issue 10
-asks of a step: when it settles, its overshoot, the largest tilt, the commands' limits.
+references set directly (a step table needs no References FMU), or the same loop on the
+Python objects the Python FMUs run (:func:`fly_python`, no FMI: fast enough for many random
+flights), and measure what issue 10 asks of a step: when it settles, its overshoot, the
+largest tilt, the commands' limits.
 """
 from __future__ import annotations
 
@@ -11,7 +13,10 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from helifmu.build.description import DEFAULT_EXPERIMENT
+from helifmu.models.controller.controller import FlightController
 from helifmu.models.controller.table import CONTROLLER
+from helifmu.models.helicopter.plant import HelicopterModel
 from helifmu.models.helicopter.table import STATES
 
 COMMANDS = ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2")
@@ -55,15 +60,7 @@ def fly(heli_fmu, ctrl_fmu, references, stop: float, h: float = 0.01, plant=None
     out_vr, in_vr = heli.vrs(STATES), ctrl.vrs(STATES)
     ref_vr = ctrl.vrs(("q1_ref", "q2_ref", "q3_ref", "q6_ref"))
     cmd_out, cmd_in = ctrl.vrs(COMMANDS), heli.vrs(COMMANDS)
-    refs = sorted(references)
-
-    def ref_at(t):
-        r = [0.0, 0.0, 0.0, 0.0]
-        for row in refs:
-            if row[0] <= t + 1e-9:
-                r = list(row[1:])
-        return r
-
+    ref_at = _reference_table(references)
     x = heli.s.getReal(out_vr)
     ctrl.s.setReal(in_vr + ref_vr, x + ref_at(0.0))
     heli.s.exitInitializationMode()
@@ -85,6 +82,44 @@ def fly(heli_fmu, ctrl_fmu, references, stop: float, h: float = 0.01, plant=None
     for sl in (heli, ctrl):
         sl.s.terminate()
         sl.s.freeInstance()
+    return Flight(times, qs, rs, cs)
+
+
+def _reference_table(references):
+    refs = sorted(references)
+
+    def ref_at(t):
+        r = [0.0, 0.0, 0.0, 0.0]
+        for row in refs:
+            if row[0] <= t + 1e-9:
+                r = list(row[1:])
+        return r
+    return ref_at
+
+
+def fly_python(references, stop: float, h: float = 0.01, plant=None, controller=None, start=None) -> Flight:
+    """:func:`fly` on the objects the Python FMUs run (:class:`HelicopterModel` at the FMUs'
+    default tolerance, :class:`FlightController`), in the same order: at each communication
+    point the controller samples the state and advances its own, then the plant flies the
+    command over the step. The same numbers as :func:`fly` on the Python FMUs (a test checks)."""
+    heli = HelicopterModel(DEFAULT_EXPERIMENT[3], **(plant or {}))
+    heli.set(**(start or {}))
+    ctrl = FlightController(**(controller or {}))
+    ref_at = _reference_table(references)
+    x = list(heli.x)
+    s = ctrl.start(x)
+    n = int(round(stop / h))
+    times, qs, rs, cs = np.arange(n + 1) * h, np.empty((n + 1, 12)), np.empty((n + 1, 4)), np.empty((n + 1, 6))
+    qs[0] = x
+    for k in range(n):
+        t = k * h
+        r = ref_at(t)
+        out, s = ctrl.step(x, r, s, h)
+        c = list(out[:6])
+        heli.advance(h, c, t)
+        x = list(heli.x)
+        qs[k + 1], rs[k], cs[k] = x, r, c
+    rs[n], cs[n] = ref_at(stop), cs[n - 1]
     return Flight(times, qs, rs, cs)
 
 
