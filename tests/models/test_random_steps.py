@@ -85,8 +85,10 @@ def judge(f, refs, judged, plant):
         yaw = np.abs(yaw_error(f.q[i0:i1 + 1, 5], r[3]))
         bad = np.nonzero((pos >= band) | (yaw >= yaw_band))[0]
         settled = 0.0 if not len(bad) else math.inf if bad[-1] == len(pos) - 1 else f.time[bad[-1] + 1]
-        ib = min(int(round(budget / H)), len(pos) - 1)
-        assert i1 - i0 > budget / H, "the sequence must wait out the budget"
+        ib = int(round(budget / H))
+        if ib >= len(pos):   # farther than the sequence allows for: the last step was not followed
+            results.append((math.inf, budget, pos[-1], yaw[-1]))
+            continue
         results.append((settled, budget, pos[ib:].max(), yaw[ib:].max()))
     return results
 
