@@ -1,6 +1,6 @@
 """The FMUs of the project, one descriptor each: what every build, test and CI step loops over.
 
-One folder per model (``helicopter/``, ``controller/``, ``references/``), each with its
+One folder per model (``helicopter/``, ``controller/``, ``references/``, ``loop/``: the three composed), each with its
 variable table, its Python hooks (the Python FMU), its ``model.h`` writer, its hand-written
 C hooks (the native twin) and its documentation sections. A :class:`Model` holds them as
 objects; each is built in the kinds :attr:`Model.kinds`: ``python`` (``models/<name>.fmu``:
@@ -25,6 +25,8 @@ from .helicopter import docs as helicopter_docs, model_h as helicopter_h
 from .helicopter.hooks import HelicopterHooks, HelicopterNEHooks
 from .helicopter.table import HELICOPTER, HELICOPTER_ME
 from .hooks import Hooks
+from .loop import docs as loop_docs, model_h as loop_h
+from .loop.table import LOOP
 from .references import docs as references_docs, model_h as references_h
 from .references.hooks import REFERENCE_FILE, ReferencesHooks
 from .references.table import REFERENCES
@@ -67,12 +69,14 @@ class Model:
     derivatives : callable, optional
         For Model Exchange: ``derivatives(table)``, the states and inputs each state
         derivative of the table depends on (the modelDescription's ModelStructure).
+    python_fmu : bool
+        Whether it has a Python FMU (kind ``python``); False: native kinds only (*hooks* None).
     """
 
     name: str
     table: Table
     description: str
-    hooks: type[Hooks]
+    hooks: type[Hooks] | None
     header: Callable[..., str]
     documentation: Callable[[], tuple]
     native: tuple[Path, ...] = ()
@@ -80,6 +84,7 @@ class Model:
     options: dict = field(default_factory=dict)
     native_table: Table | None = None
     derivatives: Callable[[Table], dict] | None = None
+    python_fmu: bool = True
 
     def table_of(self, kind: str) -> Table:
         """The variables of the FMU of *kind* (the native ones in the FMI 3.0 kind too)."""
@@ -91,7 +96,7 @@ class Model:
 
     @property
     def kinds(self) -> tuple[str, ...]:
-        return ("python", "native", "fmi3") if self.native else ("python",)
+        return (("python",) if self.python_fmu else ()) + (("native", "fmi3") if self.native else ())
 
 
 MODELS = {m.name: m for m in (
@@ -113,12 +118,18 @@ MODELS = {m.name: m for m in (
           "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
           ReferencesHooks, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h", RUNTIME / "steptable.h"),
           data=(("references", REFERENCE_FILE),)),
+    Model("HelicopterLoop", LOOP,
+          "The closed loop in one FMU: the Helicopter flown by the Controller ticking every control_period, "
+          "following the inputs or, with play_references, the References' table",
+          None, loop_h.model_h, loop_docs.sections,
+          (HERE / "loop" / "loop.h", RUNTIME / "steptable.h"),
+          data=(("references", REFERENCE_FILE),), python_fmu=False),
 )}
 
 
 def every_fmu(version: int | None = 2) -> list[tuple[Model, str]]:
-    """Every (model, kind) the build writes of FMI *version* (None: of both): the seven
-    FMI 2.0 FMUs, the three FMI 3.0 ones."""
+    """Every (model, kind) the build writes of FMI *version* (None: of both): the eight
+    FMI 2.0 FMUs, the four FMI 3.0 ones."""
     return [(m, kind) for m in MODELS.values() for kind in m.kinds if version in (None, FMI_VERSION[kind])]
 
 
