@@ -40,9 +40,12 @@ def c_host(tmp_path_factory) -> CHost:
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> dict[str, Path]:
-    """Every FMU of the project, built from this checkout."""
+    """Every FMU and SSP of the project, built from this checkout: an FMU by its path under
+    models/ without ``.fmu`` (``native/Helicopter``, ``native/HelicopterLoop``), an SSP with
+    its ``.ssp`` (``native/HelicopterLoop.ssp``)."""
     out = tmp_path_factory.mktemp("models")
-    return {(f"{p.parent.name}/" if p.parent != out else "") + p.stem: p for p in build_all(out, data={"references": REPO / "models" / "references.csv"})}
+    return {(f"{p.parent.name}/" if p.parent != out else "") + (p.name if p.suffix == ".ssp" else p.stem): p
+            for p in build_all(out, data={"references": REPO / "models" / "references.csv"})}
 
 
 @pytest.fixture(scope="session")

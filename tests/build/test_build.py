@@ -11,6 +11,7 @@ import zipfile
 import pytest
 
 from helifmu.build.fmu import COMPILERS, find_compilers, left_out
+from helifmu.models import every_fmu
 from tests.helpers import REPO
 
 FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-windows")}
@@ -19,7 +20,7 @@ FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-wi
 @pytest.mark.parametrize("platform", list(COMPILERS))
 def test_every_fmu_has_the_binaries_of_each_compiler_found(built, platform):
     fmus = {name: path for name, path in built.items() if path.suffix == ".fmu"}
-    assert len(fmus) == 10
+    assert len(fmus) == len(every_fmu(None)) == 12   # 8 FMI 2.0, 4 FMI 3.0
     if not find_compilers()[platform]:
         assert not os.environ.get("CI"), f"CI must install {COMPILERS[platform][1]} (see .ci/run)"
         pytest.skip(left_out(find_compilers())[0])

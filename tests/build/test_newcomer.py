@@ -34,7 +34,7 @@ def test_the_main_job_and_its_files(built, tmp_path):
     """``helifmu-loop -o models/results/HelicopterLoop.csv`` as the README says (the folder
     there since the build), and without -o: the current folder."""
     (tmp_path / "models" / "results").mkdir(parents=True)
-    r = _run([LOOP, built["HelicopterLoop"], "-o", "models/results/HelicopterLoop.csv", "--no-progress"], tmp_path)
+    r = _run([LOOP, built["HelicopterLoop.ssp"], "-o", "models/results/HelicopterLoop.csv", "--no-progress"], tmp_path)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "models" / "results"
     data = _rows(out / "HelicopterLoop.csv")
@@ -43,12 +43,12 @@ def test_the_main_job_and_its_files(built, tmp_path):
     steps = json.loads((out / "HelicopterLoop.steps.json").read_text())
     assert [s["time"] for s in steps] == [5, 15, 25, 35, 45, 45, 45, 45] and all(s["settling"] for s in steps)
     assert "6000 steps of 0.01 s" in r.stdout and "| 5 s | q1 | 0 → 1 m |" in r.stdout
-    r = _run([LOOP, built["native/HelicopterLoop"], "--stop-time", "2", "--no-progress"], tmp_path)
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--stop-time", "2", "--no-progress"], tmp_path)
     assert r.returncode == 0 and (tmp_path / "HelicopterLoop.csv").is_file() and (tmp_path / "HelicopterLoop.png").is_file()
 
 
 def test_everyday_options(built, tmp_path):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     r = _run([LOOP, ssp, "--output-interval", "0.1", "-o", "thin.csv", "--no-progress", "--no-plot"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert _rows(tmp_path / "thin.csv").shape[0] == 601
@@ -71,7 +71,7 @@ def test_everyday_options(built, tmp_path):
 
 
 def test_real_time_report(built, tmp_path):
-    r = _run([LOOP, built["native/HelicopterLoop"], "--real-time", "--stop-time", "0.5", "-o", "rt.csv",
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--real-time", "--stop-time", "0.5", "-o", "rt.csv",
               "--no-progress", "--no-plot"], tmp_path)
     assert r.returncode == 0, r.stderr
     timing = json.loads((tmp_path / "rt.timing.json").read_text())
@@ -86,11 +86,11 @@ def test_real_time_report(built, tmp_path):
 def test_newcomers_mistakes_are_one_line(built, tmp_path):
     cases = [
         ([LOOP, tmp_path / "HelicoptrLoop.ssp"], "HelicoptrLoop.ssp: no such file"),
-        ([LOOP, built["native/HelicopterLoop"], "-o", "results/run.csv"], "no folder results (create it first)"),
-        ([LOOP, built["native/HelicopterLoop"], "-o", "run.txt"], "one of .csv, .mat, .parquet"),
-        ([LOOP, built["native/HelicopterLoop"], "--set", "Helicopter.mass", "8"], "what Helicopter can set: m_F"),
-        ([LOOP, built["native/HelicopterLoop"], "--step-size", "0.07"], "does not divide the run"),
-        ([LOOP, built["native/HelicopterLoop"], "--references", built["native/HelicopterLoop"]], "not a text (CSV)"),
+        ([LOOP, built["native/HelicopterLoop.ssp"], "-o", "results/run.csv"], "no folder results (create it first)"),
+        ([LOOP, built["native/HelicopterLoop.ssp"], "-o", "run.txt"], "one of .csv, .mat, .parquet"),
+        ([LOOP, built["native/HelicopterLoop.ssp"], "--set", "Helicopter.mass", "8"], "what Helicopter can set: m_F"),
+        ([LOOP, built["native/HelicopterLoop.ssp"], "--step-size", "0.07"], "does not divide the run"),
+        ([LOOP, built["native/HelicopterLoop.ssp"], "--references", built["native/HelicopterLoop.ssp"]], "not a text (CSV)"),
         ([COMPARE, "nothing.csv", REPO / "models" / "Helicopter_ref.csv"], "nothing.csv: no such file"),
     ]
     for cmd, words in cases:

@@ -61,14 +61,14 @@ SMALL = dict(stop_time=12.0, samples=3, seed=7, vary={"Helicopter.m_F": "uniform
 
 
 def test_the_draws_are_the_spec_s_whatever_the_order(built, tmp_path):
-    spec = read_spec(_spec(tmp_path, built["native/HelicopterLoop"], **SMALL))
+    spec = read_spec(_spec(tmp_path, built["native/HelicopterLoop.ssp"], **SMALL))
     assert spec.n_samples() == 6 and len(spec.runs()) == 6
     forward = [spec.sample(k) for k in range(6)]
     backward = [spec.sample(k) for k in reversed(range(6))][::-1]
     assert forward == backward
     assert [s["Controller.Kp_xy"] for s in forward] == [3.0, 3.0, 3.0, 6.0, 6.0, 6.0]
     assert all(6.5 <= s["Helicopter.m_F"] <= 9.0 and abs(s["Helicopter.d_O_FO3"]) <= 0.03 for s in forward)
-    many = read_spec(_spec(tmp_path, built["native/HelicopterLoop"], **{**SMALL, "samples": 4000}))
+    many = read_spec(_spec(tmp_path, built["native/HelicopterLoop.ssp"], **{**SMALL, "samples": 4000}))
     x = np.array([many.sample(k)["Helicopter.d_O_FO3"] for k in range(0, 8000, 2)])
     assert abs(x.mean()) < 2e-3 and 0.014 < x.std() < 0.02 and np.abs(x).max() <= 0.03   # truncated normal
 
@@ -77,7 +77,7 @@ def test_the_draws_are_the_spec_s_whatever_the_order(built, tmp_path):
 def local(built, tmp_path_factory):
     """The small campaign on a local cluster of two workers."""
     folder = tmp_path_factory.mktemp("local")
-    spec = read_spec(_spec(folder, built["native/HelicopterLoop"], **SMALL))
+    spec = read_spec(_spec(folder, built["native/HelicopterLoop.ssp"], **SMALL))
     table, envelopes, _ = run_campaign(spec, folder / "runs.parquet", workers=2, progress=False)
     return spec, table.to_pylist(), envelopes, folder
 
@@ -101,7 +101,7 @@ def test_the_grid_metrics_are_those_of_single_runs_of_the_master(local, built):
     """Every row's metrics against helifmu.cosim.master on fmpy's wrappers with the row's values."""
     spec, rows, _, _ = local
     for r in rows[::2]:
-        result = Master(built["native/HelicopterLoop"], values={v.name: r[v.name] for v in spec.vary},
+        result = Master(built["native/HelicopterLoop.ssp"], values={v.name: r[v.name] for v in spec.vary},
                         engine="fmpy").run(12.0)
         expected = run_metrics(result.time, result.values, result.parameters)
         for k, v in expected.items():
@@ -136,14 +136,14 @@ def test_the_same_campaign_on_a_dask_scheduler_with_two_workers(local, built, tm
 
 def test_the_fmi3_loop_gives_the_same_rows(local, built, tmp_path):
     spec, rows, _, folder = local
-    fmi3 = read_spec(_spec(tmp_path, built["fmi3/HelicopterLoop"], **SMALL))
+    fmi3 = read_spec(_spec(tmp_path, built["fmi3/HelicopterLoop.ssp"], **SMALL))
     _same_rows(run_campaign(fmi3, tmp_path / "fmi3.parquet", workers=2, progress=False)[0].to_pylist(), rows)
 
 
 def test_failing_runs_are_rows_and_the_campaign_completes(built, tmp_path):
     """A mass the Helicopter refuses (error), a Controller that flips the vehicle (its tail
     arm of the wrong sign: the body-123 singularity, a discard), and a good run."""
-    path = _spec(tmp_path, built["native/HelicopterLoop"], stop_time=30.0,
+    path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=30.0,
                  vary={"Helicopter.m_F": "values = [-1.0, 7.6]", "Controller.d_O_TRO1": "values = [-0.91, 0.91]"})
     assert main([str(path), "--workers", "2", "--no-progress", "-o", str(tmp_path / "runs.csv")]) == 1   # 3 failed
     assert main([str(path), "--no-progress", "--resume", "--max-failures", "3", "-o", str(tmp_path / "runs.csv")]) == 0
@@ -179,16 +179,16 @@ def test_a_worker_keeps_its_fmus_from_chunk_to_chunk(built, tmp_path):
     from helifmu.campaign.cli import check
     from tests.helpers.raw_host import isolated
 
-    path = _spec(tmp_path, built["native/HelicopterLoop"], stop_time=10.0)
+    path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=10.0)
     settings = check(read_spec(path))
-    reused, rows = isolated(_two_chunks, built["native/HelicopterLoop"].read_bytes(), settings)
+    reused, rows = isolated(_two_chunks, built["native/HelicopterLoop.ssp"].read_bytes(), settings)
     assert reused
     assert [r["status"] for r in rows] == ["ok", "error", "ok"]
     _same_rows([{**rows[2], "sample": 1}], [rows[0]])
 
 
 def test_a_run_past_its_timeout_is_a_row(built, tmp_path):
-    path = _spec(tmp_path, built["native/HelicopterLoop"], stop_time=60.0, samples=2, timeout=1e-6)
+    path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=60.0, samples=2, timeout=1e-6)
     rows = run_campaign(read_spec(path), tmp_path / "runs.csv", workers=1, progress=False)[0].to_pylist()
     assert [r["status"] for r in rows] == ["timeout", "timeout"]
     assert all("timeout = 1e-06 s of wall time reached at t = " in r["message"] and r["end_time"] < 60.0
@@ -199,7 +199,7 @@ def test_a_battery_of_references(built, tmp_path):
     """One run per file and draw; the file played as a table gives what the References FMU
     gives."""
     refs = REPO / "models"
-    path = _spec(tmp_path, built["native/HelicopterLoop"], stop_time=20.0, samples=2,
+    path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=20.0, samples=2,
                  references=[str(refs / "references.csv"), str(refs / "references_big.csv")],
                  vary={"Helicopter.m_F": "uniform = [7.0, 8.0]"})
     spec = read_spec(path)
@@ -208,7 +208,7 @@ def test_a_battery_of_references(built, tmp_path):
     assert [(r["sample"], Path(r["reference"]).name) for r in rows] == \
         [(0, "references.csv"), (0, "references_big.csv"), (1, "references.csv"), (1, "references_big.csv")]
     assert set(envelopes) == {str(refs / "references.csv"), str(refs / "references_big.csv")}
-    plain = Master(built["native/HelicopterLoop"], values={"Helicopter.m_F": rows[0]["Helicopter.m_F"]},
+    plain = Master(built["native/HelicopterLoop.ssp"], values={"Helicopter.m_F": rows[0]["Helicopter.m_F"]},
                    engine="fmpy").run(20.0)
     expected = run_metrics(plain.time, plain.values, plain.parameters)
     assert rows[0]["q1@5s.settling"] == pytest.approx(expected["q1@5s.settling"], rel=1e-12)
@@ -216,7 +216,7 @@ def test_a_battery_of_references(built, tmp_path):
 
 
 def test_resume_after_the_runner_was_killed(built, tmp_path):
-    path = _spec(tmp_path, built["native/HelicopterLoop"], stop_time=60.0, samples=600, seed=2,
+    path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=60.0, samples=600, seed=2,
                  vary={"Helicopter.m_F": "uniform = [6.5, 9.0]"})
     out = tmp_path / "runs.parquet"
     runner = subprocess.Popen([str(BIN / "helifmu-campaign"), str(path), "--workers", "2", "--no-progress",
@@ -262,7 +262,7 @@ def test_resume_after_the_runner_was_killed(built, tmp_path):
     ('ssp = "{ssp}"\nstop_time = [', "not TOML"),
 ])
 def test_a_bad_spec_is_one_line_naming_the_key(built, tmp_path, text, words):
-    path = _write(tmp_path, text.format(ssp=built["native/HelicopterLoop"]))
+    path = _write(tmp_path, text.format(ssp=built["native/HelicopterLoop.ssp"]))
     r = subprocess.run([str(BIN / "helifmu-campaign"), str(path), "--no-progress"], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2 and r.stdout == "", (r.stdout, r.stderr)

@@ -44,7 +44,7 @@ def _one_line_error(r, *words):
     (["-o", "out.txt"], ["the suffix chooses the format, one of .csv, .mat"]),
 ])
 def test_loop_user_errors_are_one_line(built, tmp_path, args, words):
-    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "0.5", "--no-progress", *args], tmp_path)
+    r = _run([LOOP, str(built["HelicopterLoop.ssp"]), "--stop-time", "0.5", "--no-progress", *args], tmp_path)
     _one_line_error(r, *words)
 
 
@@ -101,7 +101,7 @@ def test_results_go_where_the_user_is_thinned_and_in_either_format(built, tmp_pa
     row per output interval); a .mat file holds time and a struct per component."""
     from scipy.io import loadmat
 
-    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "2", "--output-interval", "0.1",
+    r = _run([LOOP, str(built["HelicopterLoop.ssp"]), "--stop-time", "2", "--output-interval", "0.1",
               "--no-progress"], tmp_path)
     assert r.returncode == 0, r.stderr
     csv = tmp_path / "HelicopterLoop.csv"
@@ -111,7 +111,7 @@ def test_results_go_where_the_user_is_thinned_and_in_either_format(built, tmp_pa
     np.testing.assert_allclose(data[:, 0], np.arange(21) * 0.1, atol=1e-9)
     assert (tmp_path / "HelicopterLoop.png").stat().st_size > 10_000
     mat = tmp_path / "run.mat"
-    r = _run([LOOP, str(built["HelicopterLoop"]), "--stop-time", "2", "-o", str(mat), "--no-progress",
+    r = _run([LOOP, str(built["HelicopterLoop.ssp"]), "--stop-time", "2", "-o", str(mat), "--no-progress",
               "--no-plot"], tmp_path)
     assert r.returncode == 0, r.stderr
     m = loadmat(str(mat), squeeze_me=True)

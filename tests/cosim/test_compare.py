@@ -77,7 +77,7 @@ def test_mat_and_parquet_results(built, tmp_path):
     from helifmu.cosim.master import Master
     from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink
 
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     for sink in (CsvSink(tmp_path / "r.csv"), MatSink(tmp_path / "r.mat"), ParquetSink(tmp_path / "r.parquet")):
         Master(ssp).run(10, sink=sink)
     for other in ("r.mat", "r.parquet"):

@@ -28,59 +28,59 @@ def _same(a, b):
 @pytest.mark.parametrize("ordering", ["gauss-seidel", "jacobi"])
 def test_the_compiled_loop_is_the_fmpy_loop_bit_for_bit(built, ssp, ordering):
     stop = 8.0 if ssp == "HelicopterLoop" else 60.0
-    a = Master(built[ssp], ordering=ordering, engine="compiled").run(stop)
-    b = Master(built[ssp], ordering=ordering, engine="fmpy").run(stop)
+    a = Master(built[ssp + ".ssp"], ordering=ordering, engine="compiled").run(stop)
+    b = Master(built[ssp + ".ssp"], ordering=ordering, engine="fmpy").run(stop)
     assert a.engine == "compiled" and b.engine == "fmpy"
     _same(a, b)
 
 
 def test_no_initial_exchange_and_output_interval(built):
     kw = dict(ordering="jacobi", initial_exchange=False)
-    a = Master(built["native/HelicopterLoop"], engine="compiled", **kw).run(10.0, output_interval=0.07)
-    b = Master(built["native/HelicopterLoop"], engine="fmpy", **kw).run(10.0, output_interval=0.07)
+    a = Master(built["native/HelicopterLoop.ssp"], engine="compiled", **kw).run(10.0, output_interval=0.07)
+    b = Master(built["native/HelicopterLoop.ssp"], engine="fmpy", **kw).run(10.0, output_interval=0.07)
     _same(a, b)
     assert a.time[-1] == pytest.approx(10.0) and a.time[1] == pytest.approx(0.07)
 
 
 def test_a_refused_step_and_a_refused_parameter_are_reported_alike(built):
     singular = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}   # pitches through 90 deg at once
-    a = Master(built["native/HelicopterLoop"], values=singular, engine="compiled").run(5.0)
-    b = Master(built["native/HelicopterLoop"], values=singular, engine="fmpy").run(5.0)
+    a = Master(built["native/HelicopterLoop.ssp"], values=singular, engine="compiled").run(5.0)
+    b = Master(built["native/HelicopterLoop.ssp"], values=singular, engine="fmpy").run(5.0)
     assert a.stopped and "singularity" in a.stopped and a.time[-1] < 5.0
     _same(a, b)
     messages = []
     for engine in ("compiled", "fmpy"):
         with pytest.raises(UserError) as e:
-            Master(built["native/HelicopterLoop"], values={"Helicopter.m_F": -1.0}, engine=engine).run(1.0)
+            Master(built["native/HelicopterLoop.ssp"], values={"Helicopter.m_F": -1.0}, engine=engine).run(1.0)
         messages.append(str(e.value))
     assert messages[0] == messages[1] and "m_F = -1.0: must be positive" in messages[0]
 
 
 def test_a_refused_fmi3_step_is_reported_as_on_fmpy(built):
     singular = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}
-    a = Master(built["fmi3/HelicopterLoop"], values=singular, engine="compiled").run(5.0)
-    b = Master(built["fmi3/HelicopterLoop"], values=singular, engine="fmpy").run(5.0)
+    a = Master(built["fmi3/HelicopterLoop.ssp"], values=singular, engine="compiled").run(5.0)
+    b = Master(built["fmi3/HelicopterLoop.ssp"], values=singular, engine="fmpy").run(5.0)
     assert "(terminateSimulation)" in a.stopped and "singularity" in a.stopped
     _same(a, b)
 
 
 @pytest.mark.parametrize("engine", ["compiled", "fmpy"])
 def test_a_references_table_plays_as_the_references_fmu(built, engine):
-    default = Master(built["native/HelicopterLoop"], engine="fmpy").run(60.0)
-    table = Master(built["native/HelicopterLoop"], references=REPO / "models" / "references.csv",
+    default = Master(built["native/HelicopterLoop.ssp"], engine="fmpy").run(60.0)
+    table = Master(built["native/HelicopterLoop.ssp"], references=REPO / "models" / "references.csv",
                    engine=engine).run(60.0)
     _same(table, default)
-    big = Master(built["native/HelicopterLoop"], references=REPO / "models" / "references_big.csv",
+    big = Master(built["native/HelicopterLoop.ssp"], references=REPO / "models" / "references_big.csv",
                  engine=engine).run(60.0)
     assert np.max(np.abs(big["References.q1_ref"] - default["References.q1_ref"])) > 1.0
 
 
 def test_the_engine_is_refused_where_it_cannot_run(built):
     with pytest.raises(UserError, match="not with Model Exchange"):
-        Master(built["native/HelicopterLoop"], model_exchange=["Helicopter"], engine="compiled").run(1.0)
+        Master(built["native/HelicopterLoop.ssp"], model_exchange=["Helicopter"], engine="compiled").run(1.0)
     with pytest.raises(UserError, match="real-time"):
-        Master(built["native/HelicopterLoop"], engine="compiled").run(1.0, real_time=True)
-    assert Master(built["fmi3/HelicopterLoop"]).run(1.0).engine == "compiled"   # auto
-    assert Master(built["native/HelicopterLoop"], model_exchange=["Helicopter"]).run(1.0).engine == "fmpy"
+        Master(built["native/HelicopterLoop.ssp"], engine="compiled").run(1.0, real_time=True)
+    assert Master(built["fmi3/HelicopterLoop.ssp"]).run(1.0).engine == "compiled"   # auto
+    assert Master(built["native/HelicopterLoop.ssp"], model_exchange=["Helicopter"]).run(1.0).engine == "fmpy"
     with pytest.raises(UserError, match="engine 'fast'"):
-        Master(built["native/HelicopterLoop"], engine="fast")
+        Master(built["native/HelicopterLoop.ssp"], engine="fast")

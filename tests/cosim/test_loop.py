@@ -18,7 +18,7 @@ LIMITS = {n: CONTROLLER[n].start for n in ("f_MR3_max", "t_MR_max", "f_TR2_max")
 
 @pytest.fixture(scope="session")
 def ssp(built):
-    return built["HelicopterLoop"]
+    return built["HelicopterLoop.ssp"]
 
 
 @pytest.fixture(scope="session")
@@ -205,7 +205,7 @@ SINGULAR = {"Helicopter.q5": 1.5707, "Helicopter.u5": 1.0}   # pitches through 9
 def test_a_refused_step_ends_the_run_cleanly_in_the_master(built, loop):
     """The Helicopter discards the first step (the body-123 singularity): the master stops
     there, with the results so far and the reason, and frees every FMU; it does not hang."""
-    r = Master(built[loop], values=SINGULAR).run(1.0)
+    r = Master(built[loop + ".ssp"], values=SINGULAR).run(1.0)
     assert r.stopped.startswith("Helicopter refused the step from t = 0.0 s (fmi2Discard): the run ends there")
     assert "reached the body-123 singularity" in r.stopped     # the FMU's own words
     assert len(r.time) == 1 and r["Helicopter.q5"][-1] == 1.5707
@@ -249,7 +249,7 @@ def test_a_refused_step_in_ecos_neither_hangs_nor_crashes(built, loop):
     the start of the refused step until ecos's stop time; the process goes on."""
     from tests.helpers.raw_host import isolated
 
-    t, q5 = isolated(_ecos_discard, built[loop], timeout=60)
+    t, q5 = isolated(_ecos_discard, built[loop + ".ssp"], timeout=60)
     assert t == pytest.approx(1.0) and q5 == 1.5707
 
 
@@ -259,7 +259,7 @@ def test_real_time_paces_each_step_to_the_wall_clock(built):
     reported, and the same results as without pacing."""
     import time as clock
 
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     t0 = clock.perf_counter()
     paced = Master(ssp).run(2.0, real_time=True)
     wall = clock.perf_counter() - t0

@@ -67,7 +67,7 @@ def test_yaw_the_short_way_and_a_window_ended_by_the_next_step():
 
 def test_helifmu_loop_prints_and_saves_the_numbers(built, tmp_path):
     exe = Path(sys.executable).with_name("helifmu-loop")
-    r = subprocess.run([str(exe), str(built["HelicopterLoop"]), "--no-progress", "--stop-time", "20"],
+    r = subprocess.run([str(exe), str(built["HelicopterLoop.ssp"]), "--no-progress", "--stop-time", "20"],
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "| 5 s | q1 | 0 → 1 m |" in r.stdout and "| 15 s | q2 | 0 → 1 m |" in r.stdout

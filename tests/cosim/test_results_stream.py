@@ -63,7 +63,7 @@ def test_streamed_metrics_equal_the_batch_ones_in_any_chunks(seed):
 
 
 def test_loop_metrics_come_from_every_step_whatever_the_interval(built, tmp_path, monkeypatch):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     whole = Master(ssp).run(120)   # every step, in memory: the batch metrics of it
     want = step_metrics(whole.time, whole.values)
     assert [m["time"] for m in want] == [5, 15, 25, 35, 45, 45, 45, 45]   # the scenario's steps
@@ -83,7 +83,7 @@ def test_mat_and_parquet_hold_the_run(built, tmp_path):
     from scipy.io import loadmat
     import pyarrow.parquet as pq
 
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     whole = Master(ssp).run(30)
     Master(ssp).run(30, sink=MatSink(tmp_path / "r.mat"))
     Master(ssp).run(30, sink=ParquetSink(tmp_path / "r.parquet"), output_interval=0.02)
@@ -99,7 +99,7 @@ def test_mat_and_parquet_hold_the_run(built, tmp_path):
 
 
 def test_csv_values_read_back_exactly(built, tmp_path):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     whole = Master(ssp).run(5)
     Master(ssp).run(5, sink=CsvSink(tmp_path / "r.csv"))
     data = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True, deletechars="")

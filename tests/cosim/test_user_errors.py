@@ -48,7 +48,7 @@ def _ssp_with(src: Path, dst: Path, replace: dict):
 
 
 def test_a_malformed_ssd_is_one_line_in_loop_and_campaign(built, tmp_path):
-    bad = _ssp_with(built["native/HelicopterLoop"], tmp_path / "bad.ssp", {"SystemStructure.ssd": "<ssd:System"})
+    bad = _ssp_with(built["native/HelicopterLoop.ssp"], tmp_path / "bad.ssp", {"SystemStructure.ssd": "<ssd:System"})
     _one_line(_run([LOOP, bad, "--no-progress"], tmp_path), str(bad), "SystemStructure.ssd is not well-formed XML")
     spec = tmp_path / "c.toml"
     spec.write_text(f'ssp = "{bad}"\nstop_time = 1.0\n')
@@ -56,7 +56,7 @@ def test_a_malformed_ssd_is_one_line_in_loop_and_campaign(built, tmp_path):
 
 
 def test_an_fmu_missing_in_the_ssp_is_named_by_the_ssps_path(built, tmp_path):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     with zipfile.ZipFile(ssp) as z:
         member = next(n for n in z.namelist() if n.endswith("Controller.fmu"))
     bad = _ssp_with(ssp, tmp_path / "nofmu.ssp", {member: None})
@@ -65,7 +65,7 @@ def test_an_fmu_missing_in_the_ssp_is_named_by_the_ssps_path(built, tmp_path):
 
 
 def test_ctrl_c_with_the_python_fmus_is_interrupted_130(built, tmp_path):
-    p = subprocess.Popen([LOOP, str(built["HelicopterLoop"]), "--stop-time", "3600", "--no-progress", "--no-plot",
+    p = subprocess.Popen([LOOP, str(built["HelicopterLoop.ssp"]), "--stop-time", "3600", "--no-progress", "--no-plot",
                           "-o", str(tmp_path / "r.csv")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
     while time.time() < deadline and not ((tmp_path / "r.csv").exists() and
@@ -81,14 +81,14 @@ def test_ctrl_c_with_the_python_fmus_is_interrupted_130(built, tmp_path):
 def test_references_with_a_byte_order_mark_are_accepted(built, tmp_path):
     refs = tmp_path / "refs.csv"
     refs.write_bytes(b"\xef\xbb\xbftime,q1_ref,q2_ref,q3_ref,q6_ref\r\n0,0,0,0,0\r\n1,1,0,0,0\r\n")
-    r = _run([LOOP, built["native/HelicopterLoop"], "--references", refs, "--stop-time", "3", "--no-progress",
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--references", refs, "--stop-time", "3", "--no-progress",
               "--no-plot", "-o", tmp_path / "r.csv"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "| 1 s | q1 | 0 → 1 m |" in r.stdout
 
 
 def test_an_ssp_given_as_references_is_named(built, tmp_path):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     _one_line(_run([LOOP, ssp, "--references", ssp, "--no-progress"], tmp_path), f"{ssp}: not a text (CSV) file")
 
 
@@ -99,24 +99,24 @@ def test_an_ssp_given_as_references_is_named(built, tmp_path):
     (["-o", "missing/dir/x.csv"], ["--output missing/dir/x.csv: no folder missing/dir"]),
 ])
 def test_loop_mistakes_are_one_line(built, tmp_path, args, words):
-    _one_line(_run([LOOP, built["native/HelicopterLoop"], "--stop-time", "1", "--no-progress", *args], tmp_path),
+    _one_line(_run([LOOP, built["native/HelicopterLoop.ssp"], "--stop-time", "1", "--no-progress", *args], tmp_path),
               *words)
     assert not (tmp_path / "missing").exists()   # nothing made
 
 
 def test_mkdir_makes_the_output_folder(built, tmp_path):
-    r = _run([LOOP, built["native/HelicopterLoop"], "--stop-time", "1", "--no-progress", "--mkdir",
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--stop-time", "1", "--no-progress", "--mkdir",
               "-o", "new/dir/x.csv"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "new/dir/x.csv").stat().st_size and (tmp_path / "new/dir/x.png").stat().st_size
 
 
 def test_a_step_beyond_the_controllers_design_is_a_warning(built, tmp_path):
-    r = _run([LOOP, built["native/HelicopterLoop"], "--step-size", "0.05", "--no-progress", "--no-plot",
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--step-size", "0.05", "--no-progress", "--no-plot",
               "-o", tmp_path / "r.csv"], tmp_path)
     line = _one_line(r, "warning: step size 0.05 s is beyond the 0.0208 s the Controller is designed for", status=0)
     assert "helifmu-loop: " in line
-    r = _run([LOOP, built["native/HelicopterLoop"], "--step-size", "0.02", "--stop-time", "1", "--no-progress",
+    r = _run([LOOP, built["native/HelicopterLoop.ssp"], "--step-size", "0.02", "--stop-time", "1", "--no-progress",
               "--no-plot", "-o", tmp_path / "r.csv"], tmp_path)
     assert r.returncode == 0 and r.stderr == "", r.stderr
 
@@ -137,7 +137,7 @@ def _campaign_env(tmp_path):
 
 def test_a_campaign_whose_runs_fail_exits_1_and_leaves_no_folders(built, tmp_path):
     spec = tmp_path / "fail.toml"
-    spec.write_text(f'ssp = "{built["native/HelicopterLoop"]}"\nstop_time = 2.0\nsamples = 3\n'
+    spec.write_text(f'ssp = "{built["native/HelicopterLoop.ssp"]}"\nstop_time = 2.0\nsamples = 3\n'
                     f'[vary]\n"Helicopter.m_F" = {{ uniform = [-2, -1] }}\n')
     scratch, env = _campaign_env(tmp_path)
     r = _run([CAMPAIGN, spec, "--workers", "2", "--no-progress", "--no-plot", "-o", tmp_path / "r.parquet"],
@@ -152,7 +152,7 @@ def test_a_campaign_whose_runs_fail_exits_1_and_leaves_no_folders(built, tmp_pat
 
 def test_an_interrupted_campaign_leaves_no_folders(built, tmp_path):
     spec = tmp_path / "long.toml"
-    spec.write_text(f'ssp = "{built["HelicopterLoop"]}"\nstop_time = 10.0\nsamples = 400\n'
+    spec.write_text(f'ssp = "{built["HelicopterLoop.ssp"]}"\nstop_time = 10.0\nsamples = 400\n'
                     f'[vary]\n"Helicopter.m_F" = {{ uniform = [7, 8] }}\n')
     scratch, env = _campaign_env(tmp_path)
     out = tmp_path / "r.parquet"

@@ -57,8 +57,8 @@ def _jacobi(ssp, parameter_set, steps):
 @pytest.mark.parametrize("name", ["HelicopterLoop", "HelicopterLoopNE", "native/HelicopterLoop"])
 def test_shipped_fmi2_ssps_run_in_libcosim_as_the_jacobi_master(built, name, tmp_path):
     steps = 6000 if name.startswith("native") else 1500
-    theirs, m_F = _libcosim(built[name], tmp_path, steps)
-    ours, _ = _jacobi(built[name], None, steps)
+    theirs, m_F = _libcosim(built[name + ".ssp"], tmp_path, steps)
+    ours, _ = _jacobi(built[name + ".ssp"], None, steps)
     np.testing.assert_allclose(theirs, ours, rtol=0, atol=1e-8)
     assert m_F == 7.6
 
@@ -68,7 +68,7 @@ def test_libcosim_applies_the_bound_parameter_set(built, parameter_set, m_F, tmp
     ssp = build_loop_ssp(built["native/Helicopter"].parent, parameter_set=parameter_set, out_dir=tmp_path)
     theirs, applied = _libcosim(ssp, tmp_path / "x", 1000)
     ours, _ = _jacobi(ssp, parameter_set, 1000)
-    nominal, _ = _jacobi(built["native/HelicopterLoop"], None, 1000)
+    nominal, _ = _jacobi(built["native/HelicopterLoop.ssp"], None, 1000)
     assert applied == pytest.approx(m_F)
     np.testing.assert_allclose(theirs, ours, rtol=0, atol=1e-8)
     assert np.max(np.abs(theirs - nominal)) > 1e-3

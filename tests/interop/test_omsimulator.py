@@ -38,7 +38,7 @@ def _assert_jacobi(theirs, ssp, parameter_set=None, stop=STOP):
 
 @pytest.mark.parametrize("name", SSPS)
 def test_every_shipped_ssp_runs_in_omsimulator_as_the_jacobi_master(omsimulator, built, name, tmp_path):
-    ssp = built[name]
+    ssp = built[name + ".ssp"]
     theirs = _oms(omsimulator, ssp, tmp_path)
     ours = _assert_jacobi(theirs, ssp)
     # the closed loop really flew the scenario: q1 went to 1 m at 5 s
@@ -52,5 +52,5 @@ def test_omsimulator_applies_the_bound_parameter_set(omsimulator, built, tmp_pat
     ssp = build_loop_ssp(built["native/Helicopter"].parent, parameter_set="plant_heavy", out_dir=tmp_path)
     theirs = _oms(omsimulator, ssp, tmp_path / "run", stop=10.0)
     _assert_jacobi(theirs, ssp, parameter_set="plant_heavy", stop=10.0)
-    nominal = Master(built["native/HelicopterLoop"], ordering="jacobi").run(10.0)
+    nominal = Master(built["native/HelicopterLoop.ssp"], ordering="jacobi").run(10.0)
     assert np.max(np.abs(theirs["Helicopter.q1"] - nominal["Helicopter.q1"])) > 1e-3

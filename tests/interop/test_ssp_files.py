@@ -26,7 +26,7 @@ SSPS = ["HelicopterLoop", "HelicopterLoopNE", "native/HelicopterLoop", "fmi3/Hel
 def test_ssd_and_ssv_files_are_valid_ssp_1_0(built, name):
     ssd = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureDescription.xsd")))
     ssv = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureParameterValues.xsd")))
-    with zipfile.ZipFile(built[name]) as z:
+    with zipfile.ZipFile(built[name + ".ssp"]) as z:
         doc = etree.fromstring(z.read("SystemStructure.ssd"))
         assert ssd.validate(doc), ssd.error_log
         sets = [n for n in z.namelist() if n.endswith(".ssv")]
@@ -38,7 +38,7 @@ def test_ssd_and_ssv_files_are_valid_ssp_1_0(built, name):
           "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
     master = doc.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']//{*}FixedStepMaster", ns)
     assert (master.get("stepSize"), master.get("relativeTolerance")) == ("0.01", "1e-06")
-    system = fmpy.ssp.ssd.read_ssd(str(built[name]), validate=True).system
+    system = fmpy.ssp.ssd.read_ssd(str(built[name + ".ssp"]), validate=True).system
     assert [c.name for c in system.elements] == ["Controller", "Helicopter", "References"]
 
 
@@ -46,7 +46,7 @@ def test_fmpy_ssp_applies_a_set_through_read_ssv(built):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
 
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(ssp) as z:
         heavy = read_ssv(z.extract("resources/plant_heavy.ssv", tmp))
         theirs = simulate_ssp(str(ssp), stop_time=10.0, step_size=0.01, parameter_set=heavy)

@@ -111,8 +111,8 @@ def test_fmpy_simulates_the_helicopter_as_the_newton_euler_reference(built, refe
 def test_the_fmi3_loop_equals_the_fmi2_native_loop_to_round_off(built):
     """The 60 s closed loop of models/fmi3/HelicopterLoop.ssp (through fmpy's FMU3Slave) and
     of models/native/HelicopterLoop.ssp (the compiled loop): every output at every step."""
-    a = Master(built["fmi3/HelicopterLoop"], engine="fmpy").run()
-    b = Master(built["native/HelicopterLoop"], engine="compiled").run()
+    a = Master(built["fmi3/HelicopterLoop.ssp"], engine="fmpy").run()
+    b = Master(built["native/HelicopterLoop.ssp"], engine="compiled").run()
     assert list(a.values) == list(b.values) and a.time[-1] == pytest.approx(60.0) and a.stopped is None
     np.testing.assert_array_equal(a.time, b.time)
     for name, x in b.values.items():
@@ -125,7 +125,7 @@ def test_ecos_runs_the_fmi3_loop_as_the_project_master(built):
     SSP: equal to helifmu-loop --ordering jacobi on it."""
     from tests.cosim.test_loop import H, NAMES, _ecos_run
 
-    ssp = built["fmi3/HelicopterLoop"]
+    ssp = built["fmi3/HelicopterLoop.ssp"]
     ours = Master(ssp, ordering="jacobi").run(stop_time=20.0)
     theirs = _ecos_run(ssp, NAMES, int(round(20.0 / H)))
     for j, name in enumerate(NAMES):

@@ -19,7 +19,7 @@ from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
 FMUS = {2: [fmu_key(m, k) for m, k in every_fmu(2)], 3: [fmu_key(m, k) for m, k in every_fmu(3)]}
 EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]
 ME = [(2, "native/Helicopter"), (3, "fmi3/Helicopter")]
-HELICOPTERS = [(v, key) for v, key in EVERY if key.rsplit("/", 1)[-1].startswith("Helicopter")]
+HELICOPTERS = [(v, key) for v, key in EVERY if key.rsplit("/", 1)[-1] in ("Helicopter", "HelicopterNE")]   # the plants
 
 
 @pytest.fixture(scope="session")

@@ -174,7 +174,7 @@ def test_the_model_exchange_helicopter_flies_the_closed_loop(built):
     from helifmu.cosim.master import Master
     from tests.cosim.test_loop import _errors_before_steps
 
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     me = Master(ssp, model_exchange=("Helicopter",)).run()
     cs = Master(ssp).run()
     for _, pos, yaw in _errors_before_steps(me):

@@ -187,7 +187,7 @@ def native_plant_loop(built, tmp_path_factory):
 def test_native_and_Python_agree_over_the_60_s_closed_loop(native_plant_loop, built):
     from helifmu.cosim.master import Master
 
-    a = Master(built["HelicopterLoop"]).run()
+    a = Master(built["HelicopterLoop.ssp"]).run()
     b = Master(native_plant_loop).run()
     for i in range(1, 7):
         np.testing.assert_allclose(a[f"Helicopter.q{i}"], b[f"Helicopter.q{i}"], rtol=0, atol=1e-9)
@@ -199,8 +199,8 @@ def test_the_all_native_loop_agrees_with_the_Python_loop_over_60_s(built):
     equations and the same control law, traced into the same operations."""
     from helifmu.cosim.master import Master
 
-    a = Master(built["HelicopterLoop"]).run()
-    b = Master(built["native/HelicopterLoop"]).run()
+    a = Master(built["HelicopterLoop.ssp"]).run()
+    b = Master(built["native/HelicopterLoop.ssp"]).run()
     assert set(a.values) == set(b.values) and len(a.values) == 6 + 14 + 4
     for name in a.values:                         # every output of the three FMUs
         np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-9, err_msg=name)
@@ -256,7 +256,7 @@ def test_all_native_loop_in_the_ecos_program_without_python(built, tmp_path):
     ecos = tmp_path / "ecos"
     shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", ecos)
     ecos.chmod(0o755)
-    shutil.copy(built["native/HelicopterLoop"], tmp_path / "HelicopterLoop.ssp")
+    shutil.copy(built["native/HelicopterLoop.ssp"], tmp_path / "HelicopterLoop.ssp")
     r = subprocess.run([str(ecos), "simulate", "--path", "HelicopterLoop.ssp", "--stepSize", "0.01",
                         "--stopTime", "60"], cwd=tmp_path, env={"PATH": "/usr/bin:/bin"},
                        capture_output=True, text=True, timeout=120)
@@ -266,7 +266,7 @@ def test_all_native_loop_in_the_ecos_program_without_python(built, tmp_path):
     data = np.array([[float(x) for x in row] for row in rows[1:]])
     column = {h: data[:, i] for i, h in enumerate(header)}
     assert column["time"][-1] == pytest.approx(60.0)
-    ours = Master(built["native/HelicopterLoop"], ordering="jacobi").run()
+    ours = Master(built["native/HelicopterLoop.ssp"], ordering="jacobi").run()
     for i in (1, 2, 3, 6):
         q = column[f"Helicopter::q{i}[REAL]"]        # written with 6 decimals
         np.testing.assert_allclose(q, ours[f"Helicopter.q{i}"][-len(q):], rtol=0, atol=2e-6)

@@ -19,6 +19,9 @@
 #define W_TICKED (W_TICK + 1)                /* 1 once tick k is taken */
 #define W_SAMPLED (W_TICKED + 1)             /* the references sampled at the last tick */
 #define N_INTERNAL (W_SAMPLED + N_REFS)
+/* the most ticks one doStep may span (10^4 s of flight at 0.01 s): a longer step is refused
+   at once, never a call that does not return */
+#define MAX_TICKS 1e6
 
 static int native_model; /* the hooks keep nothing outside State */
 
@@ -186,7 +189,14 @@ static int model_do_step(void *m, double *v, double *w, double t, double h, doub
 {
     const double period = v[VR_PERIOD], end_time = t + h;
     double a = t, hv[HEL_N_VARS];
+    char buf[32], buf2[32];
     (void)m;
+    if (h / period > MAX_TICKS) {
+        snprintf(msg, n, "communicationStepSize = %s s spans more than %g ticks of control_period = %s s: "
+                 "make steps of at most %g s", repr(h, buf, sizeof buf), MAX_TICKS,
+                 repr(period, buf2, sizeof buf2), MAX_TICKS * period);
+        return -1;
+    }
     for (;;) {
         const double t_k = w[W_START] + w[W_TICK] * period, t_next = t_k + period;
         const int at_end = same_tick(end_time, t_next, period), last = at_end || end_time < t_next;
