@@ -75,6 +75,9 @@ class Variable:
         A parameter's physically sensible ``(min, max)``: written as min and max into
         modelDescription.xml (FMI 2.0 section 2.2.7, FMI 3.0 section 2.4.4) and checked,
         with its other rules, when the parameter is set.
+    type : str
+        ``Real`` (FMI 3.0 ``Float64``) or ``Boolean`` (kept as 0.0 and 1.0 by the runtime,
+        its start False or True; unit ``1``).
     """
 
     name: str
@@ -90,8 +93,11 @@ class Variable:
     bound: float | None = None
     derivative: str | None = None
     range: tuple[float, float] | None = None
+    type: str = "Real"
 
     def __post_init__(self):
+        if self.type not in ("Real", "Boolean") or (self.type == "Boolean" and (self.unit != "1" or self.range)):
+            raise ValueError(f"{self.name}: a Real, or a Boolean of unit 1 without a range")
         if self.unit not in UNITS:
             raise ValueError(f"{self.name}: unknown unit {self.unit!r}")
         if self.range and not (self.range[0] <= (self.start or 0.0) <= self.range[1]):

@@ -5,6 +5,7 @@ Every FMU call runs in a forked child (:func:`tests.helpers.raw_host.isolated`).
 """
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -33,12 +34,23 @@ def _table(t):
     return dict(zip(REFS, ROWS[steptable.row_at(TIMES, t)]))
 
 
-def _fly(fmu_file, unzip_dir, points, values=None, feed=True):
+def set_play(fmu: RawFMU, c, on: bool) -> int:
+    """fmi2SetBoolean / fmi3SetBoolean of play_references."""
+    vr = (ctypes.c_uint * 1)(fmu.vr["play_references"])
+    if fmu.version == 2:
+        return fmu.lib.fmi2SetBoolean(c, vr, 1, (ctypes.c_int * 1)(on))
+    return fmu.lib.fmi3SetBoolean(c, vr, 1, (ctypes.c_bool * 1)(on), 1)
+
+
+def _fly(fmu_file, unzip_dir, points, values=None, feed=True, play=False):
     """Outputs (and errors) at the start and after each step between the communication
-    *points*, the references of the table set as inputs before each step when *feed*."""
+    *points*, the references of the table set as inputs before each step when *feed*; with
+    *play*, play_references set true."""
     fmu = RawFMU(fmu_file, unzip_dir)
     c = fmu.instantiate()
     assert c, fmu.messages()
+    if play:
+        assert set_play(fmu, c, True) == OK, fmu.messages()
     statuses = fmu.init(c, points[0], **(values or {}), **(_table(points[0]) if feed else {}))
     assert all(s == OK for s in statuses), fmu.messages()
     names = [*OUTPUTS, *(e for e, _, _ in ERRORS)]
@@ -65,11 +77,13 @@ def _grid(stop, h=0.01):
 @pytest.mark.parametrize("version, key, ssp", LOOPS)
 @pytest.mark.parametrize("values", [{}, {"Helicopter.m_F": 7.6 * 1.2, "Helicopter.I_F22": 0.34 * 0.8}],
                          ids=["nominal", "mismatch"])
-def test_fed_the_table_it_flies_as_the_ssp_loop_bit_for_bit(built, unzipped_loops, version, key, ssp, values):
-    """60 s of the paper's experiment, the references set at each step as the SSP loop's
-    References give them: every output equal to helifmu-loop's, bit for bit; with a plant
-    unlike the one the controller assumes (Helicopter.* only) too."""
-    ours = isolated(_fly, built[key], unzipped_loops[key], _grid(60.0), values, timeout=240)
+@pytest.mark.parametrize("play", [False, True], ids=["inputs", "play_references"])
+def test_it_flies_as_the_ssp_loop_bit_for_bit(built, unzipped_loops, version, key, ssp, values, play):
+    """60 s of the paper's experiment, its references played by the FMU (play_references) or
+    set at each step as the SSP loop's References give them: every output equal to
+    helifmu-loop's, bit for bit; with a plant unlike the one the controller assumes
+    (Helicopter.* only) too."""
+    ours = isolated(_fly, built[key], unzipped_loops[key], _grid(60.0), values, not play, play, timeout=240)
     theirs = Master(built[ssp], values=values, engine="compiled").run(60.0)
     assert theirs.stopped is None and theirs.engine == "compiled"
     expected = np.column_stack([theirs[n] for n in SSP_NAMES])
@@ -149,6 +163,9 @@ def _refusals(fmu_file, unzip_dir):
     out["huge"] = fmu.do_step(c2, 0.0, 1e300)
     out["huge log"] = fmu.messages()
     out["after"] = fmu.do_step(c2, 0.0, 0.01)
+    fmu.log.clear()
+    out["play after init"] = set_play(fmu, c2, True), fmu.messages()
+    out["as a Real"] = fmu.set(c2, play_references=1.0), fmu.messages()
     return out
 
 
@@ -158,3 +175,7 @@ def test_the_models_rules_and_a_step_of_too_many_ticks_are_refused(built, unzipp
     assert r["rule"] == ERROR and "parameter Helicopter.m_F = -1.0: must be positive" in r["log"]
     assert r["huge"] == ERROR and r["after"] == OK   # refused at once, nothing changed
     assert "communicationStepSize = 1e+300 s spans more than 1e+06 ticks of control_period = 0.01 s" in r["huge log"]
+    status, log = r["play after init"]
+    assert status == ERROR and "play_references is a fixed parameter and can only be set before" in log
+    status, log = r["as a Real"]
+    assert status == ERROR and "play_references is a Boolean variable: not one of this function's type (Real)" in log

@@ -45,7 +45,8 @@ def _structure(table: Table, derivative_dependencies: dict | None):
 
 def _variable(vr: int, v) -> dict:
     """The attributes of the variable *v* at *vr* that both versions write alike."""
-    attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
+    unit = "" if v.type == "Boolean" else f" [{v.unit}]"
+    attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description}{unit}",
              "causality": v.causality, "variability": v.variability}
     if v.initial:
         attrs["initial"] = v.initial
@@ -55,7 +56,7 @@ def _variable(vr: int, v) -> dict:
 def _common(root: Element, table: Table, version: int) -> None:
     """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
-    used = dict.fromkeys([*(v.unit for v in table), *(("s",) if version == 3 else ())])   # FMI 3.0: time
+    used = dict.fromkeys([*(v.unit for v in table if v.type == "Real"), *(("s",) if version == 3 else ())])  # 3.0: time
     units = SubElement(root, "UnitDefinitions")
     for unit in used:
         SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
@@ -113,8 +114,12 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         # FMI 2.0 section 2.2.7: the range is the region the model is designed for
+        scalar = SubElement(variables, "ScalarVariable", _variable(vr, v))
+        if v.type == "Boolean":
+            SubElement(scalar, "Boolean", _boolean(v))
+            continue
         real = _values(table, v, {"unit": v.unit}, derivative_dependencies is not None, 1)
-        SubElement(SubElement(variables, "ScalarVariable", _variable(vr, v)), "Real", real)
+        SubElement(scalar, "Real", real)
     index = {v.name: str(i) for i, v in enumerate(table, 1)}   # FMI 2.0 refers by index from 1
     outputs, derivatives, initial = _structure(table, derivative_dependencies)
     structure = SubElement(root, "ModelStructure")
@@ -137,6 +142,10 @@ def _values(table, v, after_start: dict, model_exchange: bool, first: int) -> di
     if v.derivative and model_exchange:
         attrs["derivative"] = str(table.vr(v.derivative) + first)
     return attrs
+
+
+def _boolean(v) -> dict:
+    return {} if v.start is None else {"start": "true" if v.start else "false"}
 
 
 def _unknowns(parent: Element, tag: str, key: str, ref: dict, entries) -> None:
@@ -172,6 +181,9 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         attrs = _variable(vr, v)
+        if v.type == "Boolean":
+            SubElement(variables, "Boolean", {**attrs, **_boolean(v)})
+            continue
         attrs["declaredType"] = QUANTITIES[v.unit]
         attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
         # the range: FMI 3.0 sections 2.4.4 and 2.2.7.3

@@ -11,6 +11,8 @@ from ..variables import Table
 
 
 def _start(v) -> str:
+    if v.type == "Boolean":
+        return "true" if v.start else "false"
     return "calculated" if v.start is None else f"{v.start:g}"
 
 

@@ -41,7 +41,9 @@ def tables(table: Table, identifier: str, guid: str, tolerance: float, generator
             c_string(f"{v.description}, {v.unit}") for v in table) + "};",
         c_array("int", "CAUSALITY", (CAUSALITY[v.causality] for v in table)),
         c_array("int", "CALCULATED", (int(v.initial == "calculated") for v in table)),
-        c_array("int", "TUNABLE", (int(v.variability == "tunable") for v in table)), "",
+        c_array("int", "TUNABLE", (int(v.variability == "tunable") for v in table)),
+        f"#define N_BOOLEANS {sum(v.type == 'Boolean' for v in table)}",
+        c_array("int", "IS_BOOLEAN", (int(v.type == "Boolean") for v in table)), "",
     ]
 
 

@@ -140,14 +140,26 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     { (void)value; return (fmi2Status)no_such(comp, function, type, mask, vr, n); }
 fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
     NO_SUCH("fmi2GetInteger", "Integer", MASK_GET)
+#if N_BOOLEANS
+BOOLEAN_FUNCTIONS(fmi2Boolean)
+fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
+{
+    return (fmi2Status)get_booleans_fmi2Boolean(comp, "fmi2GetBoolean", vr, n, value);
+}
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
+{
+    return (fmi2Status)set_booleans_fmi2Boolean(comp, "fmi2SetBoolean", vr, n, value);
+}
+#else
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
     NO_SUCH("fmi2GetBoolean", "Boolean", MASK_GET)
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
+    NO_SUCH("fmi2SetBoolean", "Boolean", MASK_SET)
+#endif
 fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2String value[])
     NO_SUCH("fmi2GetString", "String", MASK_GET)
 fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
     NO_SUCH("fmi2SetInteger", "Integer", MASK_SET)
-fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
-    NO_SUCH("fmi2SetBoolean", "Boolean", MASK_SET)
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2String value[])
     NO_SUCH("fmi2SetString", "String", MASK_SET)
 

@@ -200,10 +200,31 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           size_t nValueReferences, const type values[], size_t nValues) NO_SUCH(#T, MASK_SET)
 GET(Float32, fmi3Float32) GET(Int8, fmi3Int8) GET(UInt8, fmi3UInt8) GET(Int16, fmi3Int16) GET(UInt16, fmi3UInt16)
 GET(Int32, fmi3Int32) GET(UInt32, fmi3UInt32) GET(Int64, fmi3Int64) GET(UInt64, fmi3UInt64)
-GET(Boolean, fmi3Boolean) GET(String, fmi3String)
+GET(String, fmi3String)
 SET(Float32, fmi3Float32) SET(Int8, fmi3Int8) SET(UInt8, fmi3UInt8) SET(Int16, fmi3Int16) SET(UInt16, fmi3UInt16)
 SET(Int32, fmi3Int32) SET(UInt32, fmi3UInt32) SET(Int64, fmi3Int64) SET(UInt64, fmi3UInt64)
-SET(Boolean, fmi3Boolean) SET(String, fmi3String)
+SET(String, fmi3String)
+#if N_BOOLEANS
+BOOLEAN_FUNCTIONS(fmi3Boolean)
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues)
+{
+    Status status = scalars(instance, "fmi3GetBoolean", MASK_GET, nValueReferences, nValues);
+    return S(status != RT_OK ? status
+                             : get_booleans_fmi3Boolean(instance, "fmi3GetBoolean", valueReferences, nValueReferences, values));
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues)
+{
+    Status status = scalars(instance, "fmi3SetBoolean", MASK_SET, nValueReferences, nValues);
+    return S(status != RT_OK ? status
+                             : set_booleans_fmi3Boolean(instance, "fmi3SetBoolean", valueReferences, nValueReferences, values));
+}
+#else
+GET(Boolean, fmi3Boolean)
+SET(Boolean, fmi3Boolean)
+#endif
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues)

@@ -468,16 +468,28 @@ static Status unknown_vr(Instance *c, const char *function, unsigned vr)
                 N_VISIBLE - 1);
 }
 
-static Status get_real(void *comp, const char *function, const unsigned vr[], size_t n, double value[])
+/* A variable of the other type than the function's (a Boolean is kept in v as 0.0 or 1.0). */
+static Status wrong_type(Instance *c, const char *function, unsigned vr, int boolean)
+{
+    return FAIL("%s: %s is a %s variable: not one of this function's type (%s)", function, NAMES[vr],
+                boolean ? "Real" : "Boolean", boolean ? "Boolean" : "Real");
+}
+
+/* The values of vr[0..n-1], of Real variables (boolean 0) or of Boolean ones (1, as 0.0 or
+   1.0: the layer converts them). */
+static Status get_values(void *comp, const char *function, const unsigned vr[], size_t n, double value[], int boolean)
 {
     BEGIN(function, MASK_GET);
     if (!n)
         return RT_OK;
     NOT_NULL(function, vr);
     NOT_NULL(function, value);
-    for (size_t i = 0; i < n; i++)
+    for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_VISIBLE)
             return unknown_vr(c, function, vr[i]);
+        if ((vr[i] < N_VARS ? IS_BOOLEAN[vr[i]] : 0) != boolean)
+            return wrong_type(c, function, vr[i], boolean);
+    }
 #ifdef MODEL_EXCHANGE
     for (size_t i = 0; i < n; i++)
         if (vr[i] < N_VARS && DERIVED[vr[i]]) { /* a state derivative: at the present state and inputs */
@@ -492,7 +504,15 @@ static Status get_real(void *comp, const char *function, const unsigned vr[], si
     return RT_OK;
 }
 
-static Status set_real(void *comp, const char *function, const unsigned vr[], size_t n, const double value[])
+static Status get_real(void *comp, const char *function, const unsigned vr[], size_t n, double value[])
+{
+    return get_values(comp, function, vr, n, value, 0);
+}
+
+/* Set vr[0..n-1] to value[...], Real (boolean 0) or Boolean (1: 0.0 or 1.0), all checked
+   before any is set. */
+static Status set_values(void *comp, const char *function, const unsigned vr[], size_t n, const double value[],
+                         int boolean)
 {
     int tuned = 0;
     char buf[32], message[512];
@@ -507,6 +527,8 @@ static Status set_real(void *comp, const char *function, const unsigned vr[], si
             return unknown_vr(c, function, r);
         if (r >= N_VARS)
             return FAIL("%s: time is the independent variable and cannot be set", function);
+        if (IS_BOOLEAN[r] != boolean)
+            return wrong_type(c, function, r, boolean);
         if (!isfinite(value[i]))
             return FAIL("%s: %s = %s: must be a finite number (%s)", function, NAMES[r],
                         repr(value[i], buf, sizeof buf), DESCRIPTIONS[r]);
@@ -539,6 +561,47 @@ static Status set_real(void *comp, const char *function, const unsigned vr[], si
         model_update_calculated(c->model, c->s.v);
     return RT_OK;
 }
+
+static Status set_real(void *comp, const char *function, const unsigned vr[], size_t n, const double value[])
+{
+    return set_values(comp, function, vr, n, value, 0);
+}
+
+#if N_BOOLEANS
+/* get_booleans_T and set_booleans_T: the layer's Booleans of C type T (fmi2Boolean, fmi3Boolean)
+   through doubles 0.0 and 1.0, with the checks of get_values and set_values */
+#define BOOLEAN_FUNCTIONS(T)                                                                              \
+    static Status get_booleans_##T(void *comp, const char *function, const unsigned vr[], size_t n, T value[]) \
+    {                                                                                                     \
+        double x[64];                                                                                     \
+        for (size_t i = 0;; i += 64) {                                                                    \
+            size_t m = n - i < 64 ? n - i : 64;                                                           \
+            Status s = get_values(comp, function, vr ? vr + i : NULL, m, value ? x : NULL, 1);            \
+            if (s != RT_OK)                                                                               \
+                return s;                                                                                 \
+            for (size_t j = 0; j < m; j++)                                                                \
+                value[i + j] = x[j] != 0.0;                                                               \
+            if (i + m >= n)                                                                               \
+                return RT_OK;                                                                             \
+        }                                                                                                 \
+    }                                                                                                     \
+    static Status set_booleans_##T(void *comp, const char *function, const unsigned vr[], size_t n,        \
+                                   const T value[])                                                       \
+    {                                                                                                     \
+        double *x = NULL;                                                                                 \
+        Status s = phase_allows(comp, function, MASK_SET);                                                \
+        if (s != RT_OK || !n || !value)                                                                   \
+            return s != RT_OK ? s : set_values(comp, function, vr, n, NULL, 1);                           \
+        x = (double *)malloc(n * sizeof(double));                                                         \
+        if (!x)                                                                                           \
+            return refuse(comp, "%s: out of memory", function);                                           \
+        for (size_t i = 0; i < n; i++)                                                                    \
+            x[i] = value[i] ? 1.0 : 0.0;                                                                  \
+        s = set_values(comp, function, vr, n, x, 1);                                                      \
+        free(x);                                                                                          \
+        return s;                                                                                         \
+    }
+#endif
 
 /* Get or set of a type the FMU has no variable of: fine for no variables, else Error. */
 static Status no_such(void *comp, const char *function, const char *type, int mask, const unsigned vr[], size_t n)

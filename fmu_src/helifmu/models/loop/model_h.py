@@ -97,7 +97,7 @@ def model_h(kind: str, identifier: str, guid: str, tolerance: float, table=LOOP,
               c_array("unsigned", "REF_REF_VR", (REFERENCES.vr(n) for n in REFERENCE_NAMES)),
               c_array("unsigned", "ERROR_VR", (vr(e) for e, _, _ in ERRORS)),
               c_array("unsigned", "ERROR_Q_VR", (vr(q) for _, _, q in ERRORS)),
-              f"#define VR_PERIOD {vr('control_period')}", ""]
+              f"#define VR_PERIOD {vr('control_period')}", f"#define VR_PLAY {vr('play_references')}", ""]
     # the plant's rule is the Helicopter's: loop.h calls it after this one
     lines += [line.replace("model_check_state(", "loop_check_state(") for line in check_state()]
     return "\n".join([*lines, '#include "loop.h"', "", "#endif", ""])

@@ -53,6 +53,8 @@ LOOP = Table((
     *_STATES,
     *(_command(n) for n in INPUTS),
     *(_error(*e) for e in ERRORS),
+    Variable("play_references", "parameter", "fixed", "1", "Play the built-in references table (the References "
+             "FMU's) instead of the inputs q1_ref, q2_ref, q3_ref, q6_ref", False, "exact", type="Boolean"),
 ))
 # the calculated outputs depend on every parameter, the states' start values and the inputs at
 # initialization (FMI 2.0 section 2.2.8: the knowns with initial="exact")
