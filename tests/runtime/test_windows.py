@@ -35,6 +35,8 @@ SCENARIOS = {
     "Controller": ({"q1": 0.5, "q3": -0.2, "q6": 0.3, "u4": 0.1, "q1_ref": 1.0, "q6_ref": 1.0},
                    ["f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2"]),
     "References": ({}, ["q1_ref", "q2_ref", "q3_ref", "q6_ref"]),
+    "HelicopterLoop": ({"q1_ref": 1.0, "q3_ref": -0.5, "q6_ref": 0.5, "Helicopter.m_F": 8.0, "q4": 0.1},
+                       ["q1", "q3", "q4", "q6", "u1", "q7", "f_MR3", "t_MR1", "f_TR2", "e_q1", "e_q6"]),
 }
 
 
