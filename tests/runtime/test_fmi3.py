@@ -78,7 +78,7 @@ def test_the_description_is_the_fmi2_one_in_fmi3_terms(built, model):
     time = md3.modelVariables[-1]
     assert (time.name, time.causality, time.valueReference, time.unit) == ("time", "independent", len(v2), "s")
     for v in md3.modelVariables:
-        assert v.declaredType is not None and v.declaredType.unit == v.unit, v.name
+        assert v.type == "Boolean" or (v.declaredType is not None and v.declaredType.unit == v.unit), v.name
     assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs]
     assert all(u.dependencies == [] for u in md3.outputs)
     assert [(d.variable.name, [x.name for x in d.dependencies]) for d in md3.derivatives] == \

@@ -300,7 +300,7 @@ def test_every_parameter_has_a_range_in_the_model_description(built, version, ke
         root = ET.fromstring(z.read("modelDescription.xml"))
     tag = "ScalarVariable" if version == 2 else "Float64"
     for v in root.iter(tag):
-        if v.get("causality") == "parameter":
+        if v.get("causality") == "parameter" and (version == 3 or v.find("Real") is not None):   # a Boolean: none
             attrs = v.find("Real").attrib if version == 2 else v.attrib
             low, high = float(attrs["min"]), float(attrs["max"])
             assert low <= float(attrs["start"]) <= high and math.isfinite(high - low), (v.get("name"), attrs)

@@ -31,9 +31,11 @@ def native_fmu(built):
 from helifmu.models import MODELS  # noqa: E402
 
 NATIVE = tuple(name for name, m in MODELS.items() if "native" in m.kinds)
+#: the native FMUs that are the twins of a Python FMU (HelicopterLoop has none)
+TWINS = tuple(name for name in NATIVE if "python" in MODELS[name].kinds)
 
 
-@pytest.mark.parametrize("model", NATIVE)
+@pytest.mark.parametrize("model", TWINS)
 def test_validates_and_keeps_the_interface(built, model):
     native = built[f"native/{model}"]
     out = subprocess.run([FMPY, "validate", str(native)], capture_output=True, text=True)
