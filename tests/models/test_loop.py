@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import ctypes
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +181,30 @@ def test_the_models_rules_and_a_step_of_too_many_ticks_are_refused(built, unzipp
     assert status == ERROR and "play_references is a fixed parameter and can only be set before" in log
     status, log = r["as a Real"]
     assert status == ERROR and "play_references is a Boolean variable: not one of this function's type (Real)" in log
+
+
+def test_fmpy_simulate_alone_flies_the_experiment_as_the_ssp_loop(built, tmp_path):
+    """The README's command, ``fmpy simulate models/native/HelicopterLoop.fmu --start-values
+    play_references true``: it validates, runs its DefaultExperiment (60 s at 0.01 s) and
+    writes helifmu-loop's outputs, bit for bit, at its output points (fmpy's own interval,
+    0.08 s: its doSteps span 8 ticks each)."""
+    import subprocess
+
+    fmpy = str(Path(sys.executable).with_name("fmpy"))
+    fmu = built["native/HelicopterLoop"]
+    for key in ("native/HelicopterLoop", "fmi3/HelicopterLoop"):
+        r = subprocess.run([fmpy, "validate", str(built[key])], capture_output=True, text=True)
+        assert "No problems found" in r.stdout, r.stdout + r.stderr
+    out = tmp_path / "out.csv"
+    r = subprocess.run([fmpy, "simulate", str(fmu), "--start-values", "play_references", "true",
+                        "--output-file", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [line.split(",") for line in out.read_text().strip().splitlines()]
+    head = [h.strip('"') for h in rows[0]]
+    data = np.array([[float(x) for x in row] for row in rows[1:]])
+    theirs = Master(built["native/HelicopterLoop.ssp"], engine="compiled").run(60.0)
+    assert data[-1, 0] == 60.0 and data.shape[0] > 100
+    at = np.rint(data[:, 0] / 0.01).astype(int)
+    np.testing.assert_allclose(at * 0.01, data[:, 0], rtol=0, atol=1e-9)   # on the ticks
+    for name, ssp_name in zip(OUTPUTS, SSP_NAMES):
+        np.testing.assert_array_equal(data[:, head.index(name)], theirs[ssp_name][at], err_msg=name)

@@ -53,9 +53,11 @@ def _variable(vr: int, v) -> dict:
     return attrs
 
 
-def _common(root: Element, table: Table, version: int) -> None:
-    """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment."""
+def _common(root: Element, table: Table, version: int, stop_time: float | None = None) -> None:
+    """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment (its
+    stopTime *stop_time* if given)."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
+    stop = stop if stop_time is None else stop_time
     used = dict.fromkeys([*(v.unit for v in table if v.type == "Real"), *(("s",) if version == 3 else ())])  # 3.0: time
     units = SubElement(root, "UnitDefinitions")
     for unit in used:
@@ -73,17 +75,18 @@ def _common(root: Element, table: Table, version: int) -> None:
 
 def model_description(name: str, table: Table, description: str, guid: str, generator: str,
                       source_files=("fmi2.c",), derivative_dependencies: dict | None = None,
-                      version: int = 2) -> bytes:
+                      version: int = 2, stop_time: float | None = None) -> bytes:
     """The XML of the FMU *name* in FMI *version* (2 or 3); *generator* completes
     ``generationTool``. With *derivative_dependencies* (``{derivative name: [names of the
     states and inputs it depends on]}``) the FMU is Model Exchange too: the variables with a
-    ``derivative`` are the state derivatives, in table order the continuous states."""
+    ``derivative`` are the state derivatives, in table order the continuous states.
+    *stop_time*: the DefaultExperiment's stopTime (default: :data:`DEFAULT_EXPERIMENT`'s)."""
     make = _fmi3 if version == 3 else _fmi2
-    root = make(name, table, description, guid, generator, source_files, derivative_dependencies)
+    root = make(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time)
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
+def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time) -> Element:
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
@@ -110,7 +113,7 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
         files = SubElement(cs, "SourceFiles")
         for f in source_files:
             SubElement(files, "File", name=f)
-    _common(root, table, 2)
+    _common(root, table, 2, stop_time)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         # FMI 2.0 section 2.2.7: the range is the region the model is designed for
@@ -163,7 +166,7 @@ def _unknowns(parent: Element, tag: str, key: str, ref: dict, entries) -> None:
 TIME = ("time", "Simulation time")
 
 
-def _fmi3(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
+def _fmi3(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time) -> Element:
     root = Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": name, "instantiationToken": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
@@ -177,7 +180,7 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
     SubElement(root, "CoSimulation", {**common, "canHandleVariableCommunicationStepSize": "true",
                                       "maxOutputDerivativeOrder": "0", "mightReturnEarlyFromDoStep": "true",
                                       "hasEventMode": "false", "providesIntermediateUpdate": "false"})
-    _common(root, table, 3)
+    _common(root, table, 3, stop_time)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         attrs = _variable(vr, v)

@@ -139,7 +139,8 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
     sources = C_RUNTIME[version][:1]
 
     def xml_with(guid):
-        return model_description(model.name, table, description, guid, generator, sources, me, version)
+        return model_description(model.name, table, description, guid, generator, sources, me, version,
+                                 model.stop_time)
 
     parts = [xml_with(_PLACEHOLDER_GUID),
              _header(model, kind, _PLACEHOLDER_GUID, data).encode(),

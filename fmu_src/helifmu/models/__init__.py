@@ -71,6 +71,8 @@ class Model:
         derivative of the table depends on (the modelDescription's ModelStructure).
     python_fmu : bool
         Whether it has a Python FMU (kind ``python``); False: native kinds only (*hooks* None).
+    stop_time : float, optional
+        The stopTime of its DefaultExperiment, if not the build's default (10 s).
     """
 
     name: str
@@ -85,6 +87,7 @@ class Model:
     native_table: Table | None = None
     derivatives: Callable[[Table], dict] | None = None
     python_fmu: bool = True
+    stop_time: float | None = None
 
     def table_of(self, kind: str) -> Table:
         """The variables of the FMU of *kind* (the native ones in the FMI 3.0 kind too)."""
@@ -123,7 +126,7 @@ MODELS = {m.name: m for m in (
           "following the inputs or, with play_references, the References' table",
           None, loop_h.model_h, loop_docs.sections,
           (HERE / "loop" / "loop.h", RUNTIME / "steptable.h"),
-          data=(("references", REFERENCE_FILE),), python_fmu=False),
+          data=(("references", REFERENCE_FILE),), python_fmu=False, stop_time=60.0),
 )}
 
 
