@@ -41,20 +41,21 @@ def _error(name: str, ref: str, q: str) -> Variable:
                     "calculated", depends_on=())
 
 
-#: The closed loop as one FMU: the Helicopter's and the Controller's parameters, the control
-#: period, the references as inputs, the vehicle's states, the commands and the tracking
-#: errors as outputs.
+#: The closed loop as one FMU: the Helicopter's parameters, the control period, whether it plays
+#: the References' table, the references as inputs, the vehicle's states, the commands and the
+#: tracking errors as outputs, then the Controller's parameters.
 LOOP = Table((
     *(_parameter(v, PLANT) for v in HELICOPTER if v.causality == "parameter"),
-    *(_parameter(v, CONTROL) for v in CONTROLLER if v.causality == "parameter"),
     Variable("control_period", "parameter", "fixed", "s", "Period of the controller's ticks at k control_period "
              "from the start time (the SSP loop's communication step)", 0.01, "exact", True, range=(1e-05, 1.0)),
+    Variable("play_references", "parameter", "fixed", "1", "Play the built-in references table (the References "
+             "FMU's) instead of the inputs q1_ref, q2_ref, q3_ref, q6_ref", False, "exact", type="Boolean"),
     *REFERENCE_INPUTS,
     *_STATES,
     *(_command(n) for n in INPUTS),
     *(_error(*e) for e in ERRORS),
-    Variable("play_references", "parameter", "fixed", "1", "Play the built-in references table (the References "
-             "FMU's) instead of the inputs q1_ref, q2_ref, q3_ref, q6_ref", False, "exact", type="Boolean"),
+    # last, so that a parameter appended to the Controller's table is appended here too
+    *(_parameter(v, CONTROL) for v in CONTROLLER if v.causality == "parameter"),
 ))
 # the calculated outputs depend on every parameter, the states' start values and the inputs at
 # initialization (FMI 2.0 section 2.2.8: the knowns with initial="exact")
