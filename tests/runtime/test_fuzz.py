@@ -71,8 +71,9 @@ class _FMI3(_FMI2):
 def _fuzz(fmu_file, unzip_dir, examples, version=2):
     api = (_FMI3 if version == 3 else _FMI2)(fmu_file, unzip_dir)
     fmu = api.fmu
-    n = len(fmu.md.modelVariables)
-    every = (ctypes.c_uint * n)(*range(n))
+    reals = [v for v in fmu.md.modelVariables if v.type in ("Real", "Float64")]   # a Boolean is read otherwise
+    n = len(reals)
+    every = (ctypes.c_uint * n)(*(v.valueReference for v in reals))
     out = (ctypes.c_double * n)()
 
     @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
@@ -89,7 +90,7 @@ def _fuzz(fmu_file, unzip_dir, examples, version=2):
                 status = _apply(api, c, op, state)
                 assert status in (OK, WARNING, DISCARD, ERROR), (op, status, fmu.messages())
                 if api.get_all(c, every, n, out) == OK:
-                    bad = [fmu.md.modelVariables[i].name for i in range(n) if not math.isfinite(out[i])]
+                    bad = [reals[i].name for i in range(n) if not math.isfinite(out[i])]
                     assert not bad, (op, bad)
         finally:
             api.free(c)
