@@ -139,7 +139,7 @@ def test_every_fmu_validates_and_documents_every_variable(built, model):
                           "validate", str(built[model])], capture_output=True, text=True)
     assert "No problems found" in out.stdout, out.stdout + out.stderr
     md = read_model_description(str(built[model]))
-    assert all(v.description and v.unit for v in md.modelVariables)
+    assert all(v.description and (v.unit or v.type == "Boolean") for v in md.modelVariables)   # a Boolean: no unit
     assert all(u.dependencies == [] for u in md.outputs)
 
 
