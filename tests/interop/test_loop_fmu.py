@@ -63,7 +63,7 @@ def test_the_loop_fmu_alone_in_omsimulator_flies_the_experiment(omsimulator, bui
     assert r.returncode == 0, (r.stdout + r.stderr)[-2000:]
     complaints = [line for line in (r.stdout + r.stderr).splitlines() if line.startswith(("error", "warning"))]
     assert not complaints, complaints
-    # OMSimulator prints 12 significant digits; its sum of 6000 steps of 0.01 s falls short of
-    # 60 s by a rounding, and it makes a last step of that: from the tick at 60 s (within 1e-9),
-    # so the FMU's last commands are those of that tick (the SSP loop's are of 59.99 s)
+    # OMSimulator prints 12 significant digits; its 6000 steps of 0.01 s add up to
+    # 59.99999999999663 s and it makes a last step of 3.4e-12 s: from the tick at 60 s (within
+    # 1e-9), so the FMU's last commands are those of that tick (the SSP loop's are of 59.99 s)
     _compare(read_csv(tmp_path / "result.csv", prefix="m.root.loop."), built[ssp], rtol=2e-11, atol=1e-8, last=-1)
