@@ -90,7 +90,7 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
         prog="build_fmu.py", formatter_class=HelpFormatter,
         description="Build the project's FMUs into a folder: each model as an FMI 2.0 Python FMU "
                     "(OUT/<model>.fmu) and, where it has one, its native C twin as FMI 2.0 (OUT/native/<model>.fmu) "
-                    "and FMI 3.0 (OUT/fmi3/<model>.fmu); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
+                    "and FMI 3.0 (OUT/fmi3/<model>.fmu) (HelicopterLoop, the closed loop in one FMU: native only); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
                     "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp); and the "
                     "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop.")
     parser.add_argument("-o", "--out", type=Path, default=default_out, help="output folder")
