@@ -26,7 +26,7 @@ SCENARIO = np.array([(0.0, *REFERENCE_INPUTS.values()), (5.0, *REFERENCE_INPUTS.
 
 
 def test_the_fmi3_kind_is_built_for_every_native_model():
-    assert FMI3 == ["Helicopter", "Controller", "References"]
+    assert FMI3 == ["Helicopter", "Controller", "References", "HelicopterLoop"]
     assert [fmu_key(m, k) for m, k in every_fmu(3)] == [f"fmi3/{n}" for n in FMI3]
 
 
@@ -78,7 +78,7 @@ def test_the_description_is_the_fmi2_one_in_fmi3_terms(built, model):
     time = md3.modelVariables[-1]
     assert (time.name, time.causality, time.valueReference, time.unit) == ("time", "independent", len(v2), "s")
     for v in md3.modelVariables:
-        assert v.declaredType is not None and v.declaredType.unit == v.unit, v.name
+        assert v.type == "Boolean" or (v.declaredType is not None and v.declaredType.unit == v.unit), v.name
     assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs]
     assert all(u.dependencies == [] for u in md3.outputs)
     assert [(d.variable.name, [x.name for x in d.dependencies]) for d in md3.derivatives] == \
@@ -111,8 +111,8 @@ def test_fmpy_simulates_the_helicopter_as_the_newton_euler_reference(built, refe
 def test_the_fmi3_loop_equals_the_fmi2_native_loop_to_round_off(built):
     """The 60 s closed loop of models/fmi3/HelicopterLoop.ssp (through fmpy's FMU3Slave) and
     of models/native/HelicopterLoop.ssp (the compiled loop): every output at every step."""
-    a = Master(built["fmi3/HelicopterLoop"], engine="fmpy").run()
-    b = Master(built["native/HelicopterLoop"], engine="compiled").run()
+    a = Master(built["fmi3/HelicopterLoop.ssp"], engine="fmpy").run()
+    b = Master(built["native/HelicopterLoop.ssp"], engine="compiled").run()
     assert list(a.values) == list(b.values) and a.time[-1] == pytest.approx(60.0) and a.stopped is None
     np.testing.assert_array_equal(a.time, b.time)
     for name, x in b.values.items():
@@ -125,7 +125,7 @@ def test_ecos_runs_the_fmi3_loop_as_the_project_master(built):
     SSP: equal to helifmu-loop --ordering jacobi on it."""
     from tests.cosim.test_loop import H, NAMES, _ecos_run
 
-    ssp = built["fmi3/HelicopterLoop"]
+    ssp = built["fmi3/HelicopterLoop.ssp"]
     ours = Master(ssp, ordering="jacobi").run(stop_time=20.0)
     theirs = _ecos_run(ssp, NAMES, int(round(20.0 / H)))
     for j, name in enumerate(NAMES):

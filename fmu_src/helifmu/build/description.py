@@ -45,17 +45,20 @@ def _structure(table: Table, derivative_dependencies: dict | None):
 
 def _variable(vr: int, v) -> dict:
     """The attributes of the variable *v* at *vr* that both versions write alike."""
-    attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description} [{v.unit}]",
+    unit = "" if v.type == "Boolean" else f" [{v.unit}]"
+    attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description}{unit}",
              "causality": v.causality, "variability": v.variability}
     if v.initial:
         attrs["initial"] = v.initial
     return attrs
 
 
-def _common(root: Element, table: Table, version: int) -> None:
-    """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment."""
+def _common(root: Element, table: Table, version: int, stop_time: float | None = None) -> None:
+    """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment (its
+    stopTime *stop_time* if given)."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
-    used = dict.fromkeys([*(v.unit for v in table), *(("s",) if version == 3 else ())])   # FMI 3.0: time
+    stop = stop if stop_time is None else stop_time
+    used = dict.fromkeys([*(v.unit for v in table if v.type == "Real"), *(("s",) if version == 3 else ())])  # 3.0: time
     units = SubElement(root, "UnitDefinitions")
     for unit in used:
         SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
@@ -72,17 +75,18 @@ def _common(root: Element, table: Table, version: int) -> None:
 
 def model_description(name: str, table: Table, description: str, guid: str, generator: str,
                       source_files=("fmi2.c",), derivative_dependencies: dict | None = None,
-                      version: int = 2) -> bytes:
+                      version: int = 2, stop_time: float | None = None) -> bytes:
     """The XML of the FMU *name* in FMI *version* (2 or 3); *generator* completes
     ``generationTool``. With *derivative_dependencies* (``{derivative name: [names of the
     states and inputs it depends on]}``) the FMU is Model Exchange too: the variables with a
-    ``derivative`` are the state derivatives, in table order the continuous states."""
+    ``derivative`` are the state derivatives, in table order the continuous states.
+    *stop_time*: the DefaultExperiment's stopTime (default: :data:`DEFAULT_EXPERIMENT`'s)."""
     make = _fmi3 if version == 3 else _fmi2
-    root = make(name, table, description, guid, generator, source_files, derivative_dependencies)
+    root = make(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time)
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
+def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time) -> Element:
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
@@ -109,12 +113,16 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
         files = SubElement(cs, "SourceFiles")
         for f in source_files:
             SubElement(files, "File", name=f)
-    _common(root, table, 2)
+    _common(root, table, 2, stop_time)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         # FMI 2.0 section 2.2.7: the range is the region the model is designed for
+        scalar = SubElement(variables, "ScalarVariable", _variable(vr, v))
+        if v.type == "Boolean":
+            SubElement(scalar, "Boolean", _boolean(v))
+            continue
         real = _values(table, v, {"unit": v.unit}, derivative_dependencies is not None, 1)
-        SubElement(SubElement(variables, "ScalarVariable", _variable(vr, v)), "Real", real)
+        SubElement(scalar, "Real", real)
     index = {v.name: str(i) for i, v in enumerate(table, 1)}   # FMI 2.0 refers by index from 1
     outputs, derivatives, initial = _structure(table, derivative_dependencies)
     structure = SubElement(root, "ModelStructure")
@@ -139,6 +147,10 @@ def _values(table, v, after_start: dict, model_exchange: bool, first: int) -> di
     return attrs
 
 
+def _boolean(v) -> dict:
+    return {} if v.start is None else {"start": "true" if v.start else "false"}
+
+
 def _unknowns(parent: Element, tag: str, key: str, ref: dict, entries) -> None:
     """A *tag* in *parent* for each ``(variable, names it depends on)`` of *entries*, the
     variable and the names referred to as *ref* says, as attribute *key* and ``dependencies``
@@ -154,7 +166,7 @@ def _unknowns(parent: Element, tag: str, key: str, ref: dict, entries) -> None:
 TIME = ("time", "Simulation time")
 
 
-def _fmi3(name, table, description, guid, generator, source_files, derivative_dependencies) -> Element:
+def _fmi3(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time) -> Element:
     root = Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": name, "instantiationToken": guid, "description": description,
         "author": "helifmu developers", "version": __version__, "license": "MIT",
@@ -168,10 +180,13 @@ def _fmi3(name, table, description, guid, generator, source_files, derivative_de
     SubElement(root, "CoSimulation", {**common, "canHandleVariableCommunicationStepSize": "true",
                                       "maxOutputDerivativeOrder": "0", "mightReturnEarlyFromDoStep": "true",
                                       "hasEventMode": "false", "providesIntermediateUpdate": "false"})
-    _common(root, table, 3)
+    _common(root, table, 3, stop_time)
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         attrs = _variable(vr, v)
+        if v.type == "Boolean":
+            SubElement(variables, "Boolean", {**attrs, **_boolean(v)})
+            continue
         attrs["declaredType"] = QUANTITIES[v.unit]
         attrs["unit"] = v.unit   # as the type's: for hosts that read only the variable's
         # the range: FMI 3.0 sections 2.4.4 and 2.2.7.3
