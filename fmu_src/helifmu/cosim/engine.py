@@ -27,6 +27,9 @@ class Engine:
 
     #: The steps a run makes at a time between two recordings (a multiple of the output interval).
     CHUNK = 2000
+    #: The most steps of one :meth:`run` (0: CHUNK): small, so that the rows of a piece are
+    #: written while the next one steps, and the last one's writing is short.
+    PIECE = 0
     #: The steps of the last :meth:`run` completed (also when it raised).
     done = 0
 

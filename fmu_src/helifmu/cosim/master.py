@@ -35,7 +35,7 @@ from .engines import ENGINES, choose, open_engine
 from .pacer import Pacer
 from .progress import Progress
 from .sinks import MemorySink, Recorder
-from .stepping import failure, initialize, read_back, refused_step, steps
+from .stepping import block_steps, failure, initialize, read_back, refused_step, steps
 from .system import System
 
 ORDERINGS = ("gauss-seidel", "jacobi")
@@ -192,10 +192,10 @@ class Master:
                 initialize(engine, system, self.parameters, start, self.tolerance, gauss_seidel)
                 initialized = True
                 parameters = read_back(engine, system)
-                rec = Recorder(sink, system.outputs, n_steps, start, h, every)
+                pacer = Pacer(h, n_steps) if real_time else None
+                rec = Recorder(sink, system.outputs, n_steps, start, h, every, block_steps(engine, every, pacer))
                 rec.first(engine.values())
                 bar = Progress(start, start + n_steps * h) if progress else None
-                pacer = Pacer(h, n_steps) if real_time else None
                 try:
                     for k0, rows in steps(engine, start, h, n_steps, gauss_seidel, self.initial_exchange, every,
                                           pacer=pacer):

@@ -10,6 +10,9 @@ returns ``(time, {name: values})``: all rows (memory) or the thinned copy (files
 """
 from __future__ import annotations
 
+import _thread
+import queue
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -77,16 +80,17 @@ class CsvSink(Thinned):
         self.path = Path(path)
 
     def open(self, names, n_rows):
+        from . import compiled
+
         self.thin_open(names, n_rows)
+        self.formatter = compiled.CsvFormatter() if compiled.available() else None
         self.f = open(self.path, "wb")
         self.f.write((",".join(["time", *names]) + "\n").encode())
 
     def write_many(self, times, rows):
-        from . import compiled
-
         data = np.column_stack([times, rows])
-        if compiled.available():
-            self.f.write(compiled.csv_lines(data))
+        if self.formatter is not None:
+            self.f.write(self.formatter.format(data))
         else:
             self.f.write("".join(",".join(map(repr, r)) + "\n" for r in data.tolist()).encode())
         self.thin_many(data)
@@ -141,7 +145,11 @@ class MatSink(Thinned):
 
 class ParquetSink(Thinned):
     """A Parquet file (pyarrow): a column ``time`` and one per output ``Component.variable``,
-    float64, written a row group per 8192 rows as the run goes (snappy)."""
+    float64, written as the run goes (snappy), a row group at the end of the first block of
+    steps (:func:`helifmu.cosim.stepping.block_steps`) at or past 8192 rows: the rows wait
+    column by column in one array, that pyarrow reads without a copy."""
+
+    GROUP_ROWS = 8192
 
     def __init__(self, path):
         self.path = Path(path)
@@ -156,25 +164,30 @@ class ParquetSink(Thinned):
         # two thirds of the writing time
         self.writer = pq.ParquetWriter(str(self.path), self.schema, compression="snappy", use_dictionary=False,
                                        write_statistics=False)
-        self.pending, self.n_pending = [], 0
+        self.columns, self.n_pending = np.empty((len(names) + 1, 0)), 0
 
-    def write_many(self, times, rows):
-        data = np.column_stack([times, rows])
-        self.pending.append(data)
-        self.n_pending += len(data)
-        if self.n_pending >= 8192:   # row groups of a few MB: the memory does not grow
+    def write_many(self, times, rows, block_end: bool = True):
+        """Rows at *times*; *block_end*: they end a block (a row group may end after them)."""
+        times = np.asarray(times, float)
+        n, p = len(times), self.n_pending
+        if p + n > self.columns.shape[1]:   # row groups of a few MB: the memory does not grow
+            grown = np.empty((self.columns.shape[0], max(p + n, 2 * self.columns.shape[1], 1024)))
+            grown[:, :p] = self.columns[:, :p]
+            self.columns = grown
+        self.columns[0, p:p + n] = times
+        self.columns[1:, p:p + n] = np.asarray(rows, float).reshape(n, -1).T
+        self.n_pending = p + n
+        self.thin_many(self.columns[:, p:p + n].T)
+        if block_end and self.n_pending >= self.GROUP_ROWS:
             self._flush()
-        self.thin_many(data)
 
     def _flush(self):
         import pyarrow as pa
 
-        if not self.pending:
+        if not self.n_pending:
             return
-        data = np.vstack(self.pending)
-        self.pending, self.n_pending = [], 0
-        self.writer.write_table(pa.Table.from_arrays([pa.array(np.ascontiguousarray(data[:, j]))
-                                                      for j in range(data.shape[1])], schema=self.schema))
+        n, self.n_pending = self.n_pending, 0
+        self.writer.write_table(pa.Table.from_arrays([pa.array(c[:n]) for c in self.columns], schema=self.schema))
 
     def close(self):
         self._flush()
@@ -202,44 +215,93 @@ class Recorder:
     """What the master writes every step into: the rows of every *every*-th step (and the
     last) to *sink*, every row to the step metrics. ``first(t, row)`` at initialization,
     then ``steps(k0, rows)`` for the rows after steps k0, k0 + 1, ... (in order),
-    ``close()``."""
+    ``close()``. The rows are written in a thread of their own, while the next ones step
+    (the compiled loop and the C writer let go of Python's lock), at most :data:`QUEUED`
+    pieces behind; an error of the writing is raised at the next ``steps`` or at ``close``.
+    *block*: the steps of a block (where a Parquet file's row group may end)."""
 
-    def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1):
+    QUEUED = 4
+    STREAMED = 2000
+
+    def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1, block: int = 0):
         self.sink, self.names, self.n_steps, self.start, self.h, self.every = sink, names, n_steps, start, h, every
+        self.block = block
         # kept whole in memory, every step: the metrics can come from the rows (step_metrics) when
         # asked for, and the run does not pay for them; otherwise they are streamed
         self.stream = StepStream(names) if not (isinstance(sink, MemorySink) and every == 1) else StepStream([])
         self.done = 0   # steps recorded
         sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
+        self.error, self.raised = None, False
+        self.pending, self.n_pending = [], 0   # rows not streamed yet
+        self.queue: queue.Queue = queue.Queue(self.QUEUED)
+        self.working = threading.Lock()   # held by the thread until the last rows are written
+        self.working.acquire()
+        _thread.start_new_thread(self._work, ())   # not waiting for it to start, as Thread.start does
 
     def first(self, row):
-        row = np.asarray(row, float)[None, :]
-        t = np.array([self.start])
-        self.sink.write_many(t, row)
-        if self.stream:
-            self.stream.add(t, row)
+        self.queue.put((-1, np.array(row, float)[None, :]))
 
     def steps(self, k0: int, rows):
         """The rows after steps k0 .. k0 + len(rows) - 1."""
         check_interrupt()   # Ctrl-C is noted during the steps, acted on between them
-        rows = np.asarray(rows, float)
+        self._raise()
         if not len(rows):
+            return
+        self.queue.put((k0, np.array(rows, float)))   # a copy: the engine reuses its array
+        self.done = k0 + len(rows)
+
+    def _raise(self):
+        if self.error is not None and not self.raised:
+            self.raised = True
+            raise self.error
+
+    def _work(self):
+        try:
+            while (item := self.queue.get()) is not None:
+                if self.error is None:
+                    try:
+                        self._write(*item)
+                    except BaseException as e:   # noqa: BLE001 -- raised in the run's thread
+                        self.error = e
+        finally:
+            self.working.release()
+
+    def _write(self, k0: int, rows):
+        if k0 < 0:   # the row at initialization
+            t = np.array([self.start])
+            self.sink.write_many(t, rows)
+            if self.stream:
+                self.stream.add(t, rows)
             return
         ks = np.arange(k0, k0 + len(rows))
         times = self.start + (ks + 1) * self.h
         keep = ((ks + 1) % self.every == 0) | (ks + 1 == self.n_steps)
+        more = {"block_end": not self.block or (k0 + len(rows)) % self.block == 0} \
+            if isinstance(self.sink, ParquetSink) else {}
         if keep.all():
-            self.sink.write_many(times, rows)
+            self.sink.write_many(times, rows, **more)
         elif keep.any():
-            self.sink.write_many(times[keep], rows[keep])
-        if self.stream:
-            self.stream.add(times, rows)
-        self.done = int(ks[-1]) + 1
+            self.sink.write_many(times[keep], rows[keep], **more)
+        if self.stream:   # in blocks of STREAMED rows: its cost is per call
+            self.pending.append((times, rows))
+            self.n_pending += len(rows)
+            if self.n_pending >= self.STREAMED:
+                self._stream()
+
+    def _stream(self):
+        if self.pending:
+            self.stream.add(np.concatenate([t for t, _ in self.pending]), np.vstack([r for _, r in self.pending]))
+            self.pending, self.n_pending = [], 0
 
     def close(self):
         """``(time, values)`` of the sink, and the step metrics of every step (None for a run
         kept whole in memory: :func:`helifmu.report.metrics.step_metrics` of its rows gives them)."""
+        self.queue.put(None)
+        self.working.acquire()
+        if self.stream and self.error is None:
+            self._stream()
         time, values = self.sink.close()
+        self._raise()
         if isinstance(self.sink, MemorySink) and self.every == 1:
             return time, values, None
         return time, values, (self.stream.metrics() if self.stream else [])

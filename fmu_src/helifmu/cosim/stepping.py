@@ -32,16 +32,24 @@ def read_back(engine, system) -> dict:
     return parameters
 
 
+def block_steps(engine, every: int = 1, pacer=None) -> int:
+    """The steps of a block (of the engine's CHUNK, a multiple of *every*; one with a
+    real-time *pacer*): the unit of a Parquet file's row groups."""
+    return 1 if pacer else max(every, (engine.CHUNK // every) * every)
+
+
 def steps(engine, start: float, h: float, n_steps: int, gauss_seidel: bool, initial_exchange: bool = True,
           every: int = 1, deadline: float = 0.0, pacer=None):
-    """The steps of a run in chunks (of the engine's size, a multiple of *every*; one step at
-    a time with a real-time *pacer*): yields ``(k0, rows)``, the recorded values after steps
+    """The steps of a run in pieces of at most the engine's PIECE steps, none across the end
+    of a block (:func:`block_steps`): yields ``(k0, rows)``, the recorded values after steps
     k0, k0 + 1, ... (the array is reused). A refused call raises its :class:`EngineError`
     (its ``step``: the step that failed) after the rows of the steps done are yielded."""
-    chunk = 1 if pacer else max(every, (engine.CHUNK // every) * every)
-    rows = np.empty((min(chunk, max(n_steps, 1)), engine.n_record))
-    for k0 in range(0, n_steps, chunk):
-        n = min(chunk, n_steps - k0)
+    block = block_steps(engine, every, pacer)
+    piece = min(block, engine.PIECE or block)
+    rows = np.empty((min(piece, max(n_steps, 1)), engine.n_record))
+    k0 = 0
+    while k0 < n_steps:
+        n = min(piece, n_steps - k0, block - k0 % block)
         if pacer:
             pacer.begin(k0)
         try:
@@ -53,6 +61,7 @@ def steps(engine, start: float, h: float, n_steps: int, gauss_seidel: bool, init
         yield k0, rows[:n]
         if pacer:
             pacer.end(k0)
+        k0 += n
 
 
 def refused_step(system, e: EngineError, t: float) -> str:

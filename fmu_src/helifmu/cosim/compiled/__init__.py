@@ -175,6 +175,8 @@ class CompiledLoop(Engine):
         Indices into the values read (all components' reads, concatenated) recorded per step.
     """
 
+    PIECE = 500   # 1 ms or so: the rows of a piece are written while the next one steps
+
     def __init__(self, components, reads, inputs, record):
         lib = self.lib = library()
         n = len(components)
@@ -268,17 +270,24 @@ def shortest(x: float) -> str:
     return buf.raw[:n].decode()
 
 
-_csv_buffer = None
+class CsvFormatter:
+    """Rows as CSV lines, each value in its shortest form (:func:`shortest`), formatted in C
+    into a buffer of its own, reused from block to block (one per writer: no buffer shared
+    between threads)."""
+
+    def __init__(self):
+        self.buf = None
+
+    def format(self, data: np.ndarray) -> memoryview:
+        """The lines of the rows of *data*, valid until the next call."""
+        data = np.ascontiguousarray(data, dtype=float)
+        size = data.size * 25 + len(data) + 64
+        if self.buf is None or len(self.buf) < size:   # not zeroed again for every block
+            self.buf = ctypes.create_string_buffer(size)
+        n = library().loop_csv(data.ctypes.data_as(c_void_p), data.shape[0], data.shape[1], self.buf, size)
+        return memoryview(self.buf).cast("B")[:n]
 
 
 def csv_lines(data: np.ndarray) -> bytes:
-    """The rows of *data* as CSV lines, each value in its shortest form (:func:`shortest`),
-    formatted in C."""
-    data = np.ascontiguousarray(data, dtype=float)
-    size = data.size * 25 + len(data) + 64
-    global _csv_buffer
-    if _csv_buffer is None or len(_csv_buffer) < size:   # reused: not zeroed again for every block
-        _csv_buffer = ctypes.create_string_buffer(size)
-    buf = _csv_buffer
-    n = library().loop_csv(data.ctypes.data_as(c_void_p), data.shape[0], data.shape[1], buf, size)
-    return ctypes.string_at(buf, n)
+    """The rows of *data* as CSV lines (:class:`CsvFormatter`)."""
+    return bytes(CsvFormatter().format(data))

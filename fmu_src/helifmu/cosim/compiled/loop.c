@@ -535,17 +535,30 @@ double loop_clock(void) { return now(); }
 
 /* Rows (n x m, row-major) as CSV lines, each value in the shortest form that reads back as
    the same double (shortest.c: as Python's repr) into buf: the length written, or -1 if size
-   is too small (25 bytes a value are enough). */
+   is too small. A value with the same bits as the one above it is copied from the line above
+   (the references, the constant outputs: a fifth of the values of the helicopter loop). */
 long loop_csv(const double *rows, long n, int m, char *buf, long size)
 {
-    long used = 0;
+    long used = 0, *above = malloc(sizeof(long) * 2 * (size_t)(m > 0 ? m : 1));   /* offset, length */
+    if (!above)
+        return -1;
     for (long i = 0; i < n; i++)
         for (int j = 0; j < m; j++) {
-            if (size - used < 32)
+            if (size - used < 32) {
+                free(above);
                 return -1;
-            used += shortest(rows[i * m + j], buf + used);
+            }
+            const double *x = &rows[i * m + j];
+            if (i > 0 && memcmp(x, x - m, sizeof *x) == 0) {
+                memcpy(buf + used, buf + above[2 * j], (size_t)above[2 * j + 1]);
+            } else {
+                above[2 * j + 1] = shortest(*x, buf + used);
+            }
+            above[2 * j] = used;
+            used += above[2 * j + 1];
             buf[used++] = j + 1 < m ? ',' : '\n';
         }
+    free(above);
     return used;
 }
 

@@ -123,6 +123,15 @@ static void ryu_d2d(uint64_t mantissa, uint32_t exponent, uint64_t *digits, int3
         output = vr + ((vr == vm && (!accept_bounds || !vm_trailing_zeros)) || last_removed >= 5);
     } else {
         int round_up = 0;
+        const uint64_t vp100 = vp / 100, vm100 = vm / 100;
+        if (vp100 > vm100) {   /* two digits at once, the common case (as Ryu's d2s.c) */
+            const uint64_t vr100 = vr / 100;
+            round_up = (uint32_t)(vr - 100 * vr100) >= 50;
+            vr = vr100;
+            vp = vp100;
+            vm = vm100;
+            removed += 2;
+        }
         for (;;) {
             const uint64_t vp10 = vp / 10, vm10 = vm / 10;
             if (vp10 <= vm10)
