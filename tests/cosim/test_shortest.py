@@ -46,3 +46,16 @@ def test_rows_read_back_exactly():
     lines = loop.csv_lines(data).decode().splitlines()
     back = np.array([[float(v) for v in line.split(",")] for line in lines])
     assert np.array_equal(back, data) and len(lines) == 500
+
+
+def test_a_value_equal_to_the_one_above_is_copied_right():
+    """The writer copies a value with the same bits as the one above it: repeats down a column,
+    0.0 above -0.0 and back, NaN, infinities; in one call and split in two (a block's first row
+    has none above it)."""
+    rng = np.random.default_rng(2)
+    data = np.column_stack([np.repeat(rng.standard_normal(50), 4), np.tile([0.0, -0.0, -0.0, 0.0], 50),
+                            np.repeat([1.5, math.nan, math.inf, 1e-7, 123456789.123], 40), np.full(200, 167.0),
+                            np.arange(200) * 0.01])
+    expected = "".join(",".join(map(repr, row)) + "\n" for row in data.tolist())
+    assert loop.csv_lines(data).decode() == expected
+    assert (loop.csv_lines(data[:77]) + loop.csv_lines(data[77:])).decode() == expected

@@ -34,7 +34,8 @@ from .engine import DISCARD, EngineError
 from .engines import ENGINES, choose, open_engine
 from .pacer import Pacer
 from .progress import Progress
-from .sinks import MemorySink, Recorder
+from .recorder import Recorder
+from .sinks import MemorySink
 from .stepping import block_steps, failure, initialize, read_back, refused_step, steps
 from .system import System
 

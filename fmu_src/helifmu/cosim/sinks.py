@@ -1,24 +1,17 @@
 """Where the master's results go as the run goes: :class:`MemorySink` (kept, returned),
 :class:`CsvSink`, :class:`MatSink` and :class:`ParquetSink` (streamed to a file, with a
-thinned copy of at most :data:`PLOT_POINTS` rows for the figure); and :class:`Recorder`,
-which the master feeds every step: it passes the rows of the output interval on to the sink
-and every row to the step metrics (:class:`helifmu.cosim.stepstream.StepStream`), so that these
-come from every step whatever the output interval and the figure's thinning.
+thinned copy of at most :data:`PLOT_POINTS` rows for the figure); the master feeds them
+through :class:`helifmu.cosim.recorder.Recorder`.
 
 A sink has ``open(names, n_rows)``, ``write_many(times, rows)`` and ``close()``, which
 returns ``(time, {name: values})``: all rows (memory) or the thinned copy (files).
 """
 from __future__ import annotations
 
-import _thread
-import queue
-import threading
 from pathlib import Path
 
 import numpy as np
 
-from ..cli import check_interrupt
-from .stepstream import StepStream
 
 #: The most rows a file sink keeps in memory for the figure.
 PLOT_POINTS = 20000
@@ -209,99 +202,3 @@ def sink_for(path: Path):
         raise UserError(f"--output {path}: a folder; give a file name such as {path / 'results.csv'}")
     _parent_exists(path)
     return SINKS[path.suffix.lower()](path)
-
-
-class Recorder:
-    """What the master writes every step into: the rows of every *every*-th step (and the
-    last) to *sink*, every row to the step metrics. ``first(t, row)`` at initialization,
-    then ``steps(k0, rows)`` for the rows after steps k0, k0 + 1, ... (in order),
-    ``close()``. The rows are written in a thread of their own, while the next ones step
-    (the compiled loop and the C writer let go of Python's lock), at most :data:`QUEUED`
-    pieces behind; an error of the writing is raised at the next ``steps`` or at ``close``.
-    *block*: the steps of a block (where a Parquet file's row group may end)."""
-
-    QUEUED = 4
-    STREAMED = 2000
-
-    def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1, block: int = 0):
-        self.sink, self.names, self.n_steps, self.start, self.h, self.every = sink, names, n_steps, start, h, every
-        self.block = block
-        # kept whole in memory, every step: the metrics can come from the rows (step_metrics) when
-        # asked for, and the run does not pay for them; otherwise they are streamed
-        self.stream = StepStream(names) if not (isinstance(sink, MemorySink) and every == 1) else StepStream([])
-        self.done = 0   # steps recorded
-        sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
-        self.error, self.raised = None, False
-        self.pending, self.n_pending = [], 0   # rows not streamed yet
-        self.queue: queue.Queue = queue.Queue(self.QUEUED)
-        self.working = threading.Lock()   # held by the thread until the last rows are written
-        self.working.acquire()
-        _thread.start_new_thread(self._work, ())   # not waiting for it to start, as Thread.start does
-
-    def first(self, row):
-        self.queue.put((-1, np.array(row, float)[None, :]))
-
-    def steps(self, k0: int, rows):
-        """The rows after steps k0 .. k0 + len(rows) - 1."""
-        check_interrupt()   # Ctrl-C is noted during the steps, acted on between them
-        self._raise()
-        if not len(rows):
-            return
-        self.queue.put((k0, np.array(rows, float)))   # a copy: the engine reuses its array
-        self.done = k0 + len(rows)
-
-    def _raise(self):
-        if self.error is not None and not self.raised:
-            self.raised = True
-            raise self.error
-
-    def _work(self):
-        try:
-            while (item := self.queue.get()) is not None:
-                if self.error is None:
-                    try:
-                        self._write(*item)
-                    except BaseException as e:   # noqa: BLE001 -- raised in the run's thread
-                        self.error = e
-        finally:
-            self.working.release()
-
-    def _write(self, k0: int, rows):
-        if k0 < 0:   # the row at initialization
-            t = np.array([self.start])
-            self.sink.write_many(t, rows)
-            if self.stream:
-                self.stream.add(t, rows)
-            return
-        ks = np.arange(k0, k0 + len(rows))
-        times = self.start + (ks + 1) * self.h
-        keep = ((ks + 1) % self.every == 0) | (ks + 1 == self.n_steps)
-        more = {"block_end": not self.block or (k0 + len(rows)) % self.block == 0} \
-            if isinstance(self.sink, ParquetSink) else {}
-        if keep.all():
-            self.sink.write_many(times, rows, **more)
-        elif keep.any():
-            self.sink.write_many(times[keep], rows[keep], **more)
-        if self.stream:   # in blocks of STREAMED rows: its cost is per call
-            self.pending.append((times, rows))
-            self.n_pending += len(rows)
-            if self.n_pending >= self.STREAMED:
-                self._stream()
-
-    def _stream(self):
-        if self.pending:
-            self.stream.add(np.concatenate([t for t, _ in self.pending]), np.vstack([r for _, r in self.pending]))
-            self.pending, self.n_pending = [], 0
-
-    def close(self):
-        """``(time, values)`` of the sink, and the step metrics of every step (None for a run
-        kept whole in memory: :func:`helifmu.report.metrics.step_metrics` of its rows gives them)."""
-        self.queue.put(None)
-        self.working.acquire()
-        if self.stream and self.error is None:
-            self._stream()
-        time, values = self.sink.close()
-        self._raise()
-        if isinstance(self.sink, MemorySink) and self.every == 1:
-            return time, values, None
-        return time, values, (self.stream.metrics() if self.stream else [])

@@ -182,9 +182,22 @@ static int shortest(double x, char *out)
         "8081828384858687888990919293949596979899";
     char d[24];
     int n = 0;
-    uint64_t v = digits;
+    uint32_t v;
+    if (digits >> 32) {   /* 10 to 17 digits: the last 8, then the rest, in 32-bit arithmetic */
+        const uint64_t q = digits / 100000000;
+        uint32_t low = (uint32_t)(digits - 100000000 * q);
+        for (int k = 0; k < 4; k++) {
+            const uint32_t r = low % 100;
+            low /= 100;
+            d[n++] = pairs[2 * r + 1];
+            d[n++] = pairs[2 * r];
+        }
+        v = (uint32_t)q;
+    } else {
+        v = (uint32_t)digits;
+    }
     while (v >= 100) {   /* two digits at a time, reversed */
-        const unsigned r = (unsigned)(v % 100);
+        const uint32_t r = v % 100;
         v /= 100;
         d[n++] = pairs[2 * r + 1];
         d[n++] = pairs[2 * r];
