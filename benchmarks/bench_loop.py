@@ -4,7 +4,8 @@ native FMI 3.0 loops through the project's master (its inner loop in C, and on f
 the native loops in ecospy's ``ecos simulate`` (C++, no Python). The results are kept in
 memory; then the native loop again writing every output at every step to a file, CSV
 (shortest round-trip text, in C), Parquet and .mat, everything from opening the file to
-closing it counted (goal: at least 3000x real time in CSV and Parquet).
+closing it counted (goal: at least 3000x real time in CSV and Parquet, the median). Each
+line gives the median and the spread (slowest–fastest run) of the real-time factor.
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
@@ -25,8 +26,16 @@ from helifmu.cosim.master import ORDERINGS, Master  # noqa: E402
 from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink  # noqa: E402
 
 
-def ecos_wall(ssp: Path, repeat: int) -> float | None:
-    """Median wall time of ``ecos simulate`` over the 60 s (its own report), no Python."""
+def row(kind: str, how: str, walls: list[float]) -> str:
+    """A line of the table: the median wall time, and the real-time factor's median and spread
+    (the slowest and the fastest run: the machine is shared)."""
+    wall = statistics.median(walls)
+    return (f"| {kind} | {how} | {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x "
+            f"| {60.0 / max(walls):.0f}–{60.0 / min(walls):.0f}x |")
+
+
+def ecos_walls(ssp: Path, repeat: int) -> list[float] | None:
+    """Wall times of ``ecos simulate`` over the 60 s (its own report), no Python."""
     try:
         import ecospy
     except ImportError:
@@ -42,7 +51,7 @@ def ecos_wall(ssp: Path, repeat: int) -> float | None:
                                   "60", "--noCsv"], cwd=tmp, env={"PATH": "/usr/bin:/bin"}, capture_output=True,
                                  text=True, check=True).stdout
             walls.append(float(re.findall(r"simulated 60\.000s in ([0-9.]+)s", out)[-1]))
-    return statistics.median(walls)
+    return walls
 
 
 def main(argv=None) -> int:
@@ -55,8 +64,8 @@ def main(argv=None) -> int:
         ap.error(f"{args.ssp} not found: run python build_fmu.py first")
     print(f"60 s closed loop, 6000 steps of 0.01 s, median of {args.repeat}; "
           f"{platform.machine()}, Python {platform.python_version()}\n")
-    print("| FMUs | master, engine, ordering | wall time | per step | real-time factor |")
-    print("|---|---|---:|---:|---:|")
+    print("| FMUs | master, engine, ordering | wall time | per step | real-time factor | spread |")
+    print("|---|---|---:|---:|---:|---:|")
     native = args.ssp.parent / "native" / args.ssp.name
     fmi3 = args.ssp.parent / "fmi3" / args.ssp.name
     for kind, ssp in (("Python", args.ssp), ("native C99", native), ("native C99, FMI 3.0", fmi3)):
@@ -66,30 +75,27 @@ def main(argv=None) -> int:
         for engine in engines:
             for ordering in ORDERINGS:
                 master = Master(ssp, ordering=ordering, engine=engine)
-                wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
-                print(f"| {kind} | helifmu-loop, {engine}, {ordering} | {wall * 1e3:.1f} ms "
-                      f"| {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
+                print(row(kind, f"helifmu-loop, {engine}, {ordering}",
+                          [master.run(60.0).wall_time for _ in range(args.repeat)]))
     if native.exists():   # the Helicopter through Model Exchange: CVode over each step
         master = Master(native, model_exchange=("Helicopter",))
-        wall = statistics.median(master.run(60.0).wall_time for _ in range(args.repeat))
-        print(f"| native C99, Helicopter as Model Exchange | helifmu-loop, fmpy, gauss-seidel | {wall * 1e3:.1f} ms "
-              f"| {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
+        print(row("native C99, Helicopter as Model Exchange", "helifmu-loop, fmpy, gauss-seidel",
+                  [master.run(60.0).wall_time for _ in range(args.repeat)]))
     for kind, ssp in (("native C99", native), ("native C99, FMI 3.0", fmi3)):
-        wall = ecos_wall(ssp, args.repeat) if ssp.exists() else None
-        if wall:
-            print(f"| {kind} | ecos simulate, jacobi | {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs "
-                  f"| {60.0 / wall:.0f}x |")
+        walls = ecos_walls(ssp, args.repeat) if ssp.exists() else None
+        if walls:
+            print(row(kind, "ecos simulate, jacobi", walls))
     factors = {}
     if native.exists():   # every output at every step into a file
         with tempfile.TemporaryDirectory() as tmp:
             for label, sink in (("CSV", CsvSink), ("Parquet", ParquetSink), (".mat", MatSink)):
                 master = Master(native)
                 master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))   # warm (imports)
-                wall = statistics.median(master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))
-                                         .wall_time for _ in range(args.repeat))
-                factors[label] = 60.0 / wall
-                print(f"| native C99, every output at every step to {label} | helifmu-loop, compiled, gauss-seidel "
-                      f"| {wall * 1e3:.1f} ms | {wall / 6000 * 1e6:.1f} µs | {60.0 / wall:.0f}x |")
+                walls = [master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}")).wall_time
+                         for _ in range(args.repeat)]
+                factors[label] = 60.0 / statistics.median(walls)
+                print(row(f"native C99, every output at every step to {label}", "helifmu-loop, compiled, gauss-seidel",
+                          walls))
     print("\ngoals: at least 100x real time; the native loop, compiled, at least 3000x (20 ms)")
     if factors:
         met = all(factors[k] >= 3000 for k in ("CSV", "Parquet"))

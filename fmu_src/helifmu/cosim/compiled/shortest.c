@@ -185,13 +185,18 @@ static int shortest(double x, char *out)
     uint32_t v;
     if (digits >> 32) {   /* 10 to 17 digits: the last 8, then the rest, in 32-bit arithmetic */
         const uint64_t q = digits / 100000000;
-        uint32_t low = (uint32_t)(digits - 100000000 * q);
-        for (int k = 0; k < 4; k++) {
-            const uint32_t r = low % 100;
-            low /= 100;
-            d[n++] = pairs[2 * r + 1];
-            d[n++] = pairs[2 * r];
-        }
+        const uint32_t low = (uint32_t)(digits - 100000000 * q);
+        const uint32_t c = low % 10000, b = low / 10000;   /* two halves of 4 digits, independent */
+        const uint32_t c0 = c % 100, c1 = c / 100, b0 = b % 100, b1 = b / 100;
+        d[0] = pairs[2 * c0 + 1];
+        d[1] = pairs[2 * c0];
+        d[2] = pairs[2 * c1 + 1];
+        d[3] = pairs[2 * c1];
+        d[4] = pairs[2 * b0 + 1];
+        d[5] = pairs[2 * b0];
+        d[6] = pairs[2 * b1 + 1];
+        d[7] = pairs[2 * b1];
+        n = 8;
         v = (uint32_t)q;
     } else {
         v = (uint32_t)digits;
