@@ -69,3 +69,15 @@ def test_an_error_of_the_writing_is_raised(built, tmp_path):
     assert sink.f.closed
     with pytest.raises(PermissionError):
         Master(built["native/HelicopterLoop"]).run(60, sink=_Shut(tmp_path / "s.csv"))
+
+
+def test_the_figures_copy_takes_more_rows_than_announced(tmp_path):
+    import numpy as np
+
+    s = CsvSink(tmp_path / "x.csv")
+    s.open(["a.x"], 10)
+    for k0 in range(0, 1000, 64):
+        ks = np.arange(k0, min(1000, k0 + 64))
+        s.write_many(ks * 0.5, ks[:, None] * 2.0)
+    time, values = s.close()
+    assert np.array_equal(time, np.arange(1000) * 0.5) and np.array_equal(values["a.x"], np.arange(1000) * 2.0)

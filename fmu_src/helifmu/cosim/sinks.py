@@ -36,14 +36,22 @@ class MemorySink:
 
 class Thinned:
     """A file sink's copy of at most PLOT_POINTS rows (every k-th, the last one too), for the
-    figure: copies of the rows, so that no block of the run stays referenced."""
+    figure: copied into an array of its own, made at the start for the rows announced (one
+    more if more come), so that no block of the run stays referenced."""
 
     def thin_open(self, names, n_rows):
-        self.names, self.k, self.i, self.kept, self.last = names, max(1, -(-n_rows // PLOT_POINTS)), 0, [], None
+        self.names, self.k, self.i, self.last = names, max(1, -(-n_rows // PLOT_POINTS)), 0, None
+        self.kept, self.filled = [np.empty((-(-n_rows // self.k) + 1, len(names) + 1))], [0]
 
     def thin_many(self, data):
-        first = (-self.i) % self.k   # the first of these rows that is a k-th
-        self.kept.append(np.array(data[first::self.k]))
+        chosen = data[(-self.i) % self.k::self.k]   # from the first of these rows that is a k-th
+        if len(chosen):
+            if self.filled[-1] + len(chosen) > len(self.kept[-1]):   # more rows than announced
+                self.kept.append(np.empty((max(len(chosen), len(self.kept[-1])), data.shape[1])))
+                self.filled.append(0)
+            f = self.filled[-1]
+            self.kept[-1][f:f + len(chosen)] = chosen
+            self.filled[-1] = f + len(chosen)
         self.i += len(data)
         self.last = (self.i - 1, np.array(data[-1])) if len(data) else self.last
 
@@ -51,7 +59,8 @@ class Thinned:
         self.write_many(np.array([t]), np.asarray(row, float)[None, :])
 
     def thin_close(self):
-        data = np.vstack(self.kept) if self.kept else np.zeros((0, len(self.names) + 1))
+        parts = [b[:f] for b, f in zip(self.kept, self.filled) if f]
+        data = parts[0] if len(parts) == 1 else np.vstack(parts) if parts else np.zeros((0, len(self.names) + 1))
         if self.last is not None and (self.last[0] % self.k):   # the end of the run is in the figure
             data = np.vstack([data, self.last[1][None, :]])
         return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
