@@ -24,9 +24,10 @@ class Recorder:
     steps k0, k0 + 1, ... (in order), ``close()``. *block*: the steps of a block (where a
     Parquet file's row group may end).
 
-    The sink is opened, written and closed in a thread of its own while the next piece steps (the compiled
-    loop and the C writer let go of Python's lock), at most :data:`QUEUED` pieces behind; an
-    error of the writing is raised at the next ``steps`` or at ``close``. The step metrics
+    The sink is opened, written and closed in a thread of its own while the next piece
+    steps (the compiled loop and the C writer let go of Python's lock), at most
+    :data:`QUEUED` pieces behind; an error of the writing is raised at the next ``steps`` or
+    at ``close``. The step metrics
     take the rows in batches of :data:`STREAMED` (their cost is per call), in order, from
     whichever thread is free: the writing thread when it has nothing to write, the run's
     when it would wait for the writing."""
