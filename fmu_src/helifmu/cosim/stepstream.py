@@ -62,12 +62,14 @@ class _Window:
             uw = y
         self.last = float(uw[-1])
         err = uw[:, None] - self.aims[None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            progress = np.where(self.steps != 0, (uw[:, None] - self.base) / self.steps, 1.0)
-        for crossed, first in ((progress >= 0.1, self.rise10), (progress >= 0.9, self.rise90)):
-            todo = np.isnan(first) & crossed.any(axis=0)
-            if todo.any():
-                first[todo] = t[np.argmax(crossed[:, todo], axis=0)]
+        if np.isnan(self.rise90).any():   # not yet risen for every equivalent
+            with np.errstate(divide="ignore", invalid="ignore"):
+                progress = np.where(self.steps != 0, (uw[:, None] - self.base) / self.steps, 1.0)
+            for level, first in ((0.1, self.rise10), (0.9, self.rise90)):
+                crossed = progress >= level
+                todo = np.isnan(first) & crossed.any(axis=0)
+                if todo.any():
+                    first[todo] = t[np.argmax(crossed[:, todo], axis=0)]
         outside = np.abs(err) >= self.band
         n = len(t)
         any_out = outside.any(axis=0)
