@@ -1,9 +1,7 @@
 """Where the master's results go as the run goes: :class:`MemorySink` (kept, returned),
 :class:`CsvSink`, :class:`MatSink` and :class:`ParquetSink` (streamed to a file, with a
-thinned copy of at most :data:`PLOT_POINTS` rows for the figure); and :class:`Recorder`,
-which the master feeds every step: it passes the rows of the output interval on to the sink
-and every row to the step metrics (:class:`helifmu.cosim.stepstream.StepStream`), so that these
-come from every step whatever the output interval and the figure's thinning.
+thinned copy of at most :data:`PLOT_POINTS` rows for the figure); the master feeds them
+through :class:`helifmu.cosim.recorder.Recorder`.
 
 A sink has ``open(names, n_rows)``, ``write_many(times, rows)`` and ``close()``, which
 returns ``(time, {name: values})``: all rows (memory) or the thinned copy (files).
@@ -14,8 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import check_interrupt
-from .stepstream import StepStream
 
 #: The most rows a file sink keeps in memory for the figure.
 PLOT_POINTS = 20000
@@ -40,14 +36,22 @@ class MemorySink:
 
 class Thinned:
     """A file sink's copy of at most PLOT_POINTS rows (every k-th, the last one too), for the
-    figure: copies of the rows, so that no block of the run stays referenced."""
+    figure: copied into an array of its own, made at the start for the rows announced (one
+    more if more come), so that no block of the run stays referenced."""
 
     def thin_open(self, names, n_rows):
-        self.names, self.k, self.i, self.kept, self.last = names, max(1, -(-n_rows // PLOT_POINTS)), 0, [], None
+        self.names, self.k, self.i, self.last = names, max(1, -(-n_rows // PLOT_POINTS)), 0, None
+        self.kept, self.filled = [np.empty((-(-n_rows // self.k) + 1, len(names) + 1))], [0]
 
     def thin_many(self, data):
-        first = (-self.i) % self.k   # the first of these rows that is a k-th
-        self.kept.append(np.array(data[first::self.k]))
+        chosen = data[(-self.i) % self.k::self.k]   # from the first of these rows that is a k-th
+        if len(chosen):
+            if self.filled[-1] + len(chosen) > len(self.kept[-1]):   # more rows than announced
+                self.kept.append(np.empty((max(len(chosen), len(self.kept[-1])), data.shape[1])))
+                self.filled.append(0)
+            f = self.filled[-1]
+            self.kept[-1][f:f + len(chosen)] = chosen
+            self.filled[-1] = f + len(chosen)
         self.i += len(data)
         self.last = (self.i - 1, np.array(data[-1])) if len(data) else self.last
 
@@ -55,7 +59,8 @@ class Thinned:
         self.write_many(np.array([t]), np.asarray(row, float)[None, :])
 
     def thin_close(self):
-        data = np.vstack(self.kept) if self.kept else np.zeros((0, len(self.names) + 1))
+        parts = [b[:f] for b, f in zip(self.kept, self.filled) if f]
+        data = parts[0] if len(parts) == 1 else np.vstack(parts) if parts else np.zeros((0, len(self.names) + 1))
         if self.last is not None and (self.last[0] % self.k):   # the end of the run is in the figure
             data = np.vstack([data, self.last[1][None, :]])
         return data[:, 0], {n: data[:, i + 1] for i, n in enumerate(self.names)}
@@ -77,16 +82,17 @@ class CsvSink(Thinned):
         self.path = Path(path)
 
     def open(self, names, n_rows):
+        from . import compiled
+
         self.thin_open(names, n_rows)
+        self.formatter = compiled.CsvFormatter() if compiled.available() else None
         self.f = open(self.path, "wb")
         self.f.write((",".join(["time", *names]) + "\n").encode())
 
     def write_many(self, times, rows):
-        from . import compiled
-
         data = np.column_stack([times, rows])
-        if compiled.available():
-            self.f.write(compiled.csv_lines(data))
+        if self.formatter is not None:
+            self.f.write(self.formatter.format(data))
         else:
             self.f.write("".join(",".join(map(repr, r)) + "\n" for r in data.tolist()).encode())
         self.thin_many(data)
@@ -141,7 +147,11 @@ class MatSink(Thinned):
 
 class ParquetSink(Thinned):
     """A Parquet file (pyarrow): a column ``time`` and one per output ``Component.variable``,
-    float64, written a row group per 8192 rows as the run goes (snappy)."""
+    float64, written as the run goes (snappy), a row group at the end of the first block of
+    steps (:func:`helifmu.cosim.stepping.block_steps`) at or past 8192 rows: the rows wait
+    column by column in one array, that pyarrow reads without a copy."""
+
+    GROUP_ROWS = 8192
 
     def __init__(self, path):
         self.path = Path(path)
@@ -156,25 +166,30 @@ class ParquetSink(Thinned):
         # two thirds of the writing time
         self.writer = pq.ParquetWriter(str(self.path), self.schema, compression="snappy", use_dictionary=False,
                                        write_statistics=False)
-        self.pending, self.n_pending = [], 0
+        self.columns, self.n_pending = np.empty((len(names) + 1, 0)), 0
 
-    def write_many(self, times, rows):
-        data = np.column_stack([times, rows])
-        self.pending.append(data)
-        self.n_pending += len(data)
-        if self.n_pending >= 8192:   # row groups of a few MB: the memory does not grow
+    def write_many(self, times, rows, block_end: bool = True):
+        """Rows at *times*; *block_end*: they end a block (a row group may end after them)."""
+        times = np.asarray(times, float)
+        n, p = len(times), self.n_pending
+        if p + n > self.columns.shape[1]:   # row groups of a few MB: the memory does not grow
+            grown = np.empty((self.columns.shape[0], max(p + n, 2 * self.columns.shape[1], 1024)))
+            grown[:, :p] = self.columns[:, :p]
+            self.columns = grown
+        self.columns[0, p:p + n] = times
+        self.columns[1:, p:p + n] = np.asarray(rows, float).reshape(n, -1).T
+        self.n_pending = p + n
+        self.thin_many(self.columns[:, p:p + n].T)
+        if block_end and self.n_pending >= self.GROUP_ROWS:
             self._flush()
-        self.thin_many(data)
 
     def _flush(self):
         import pyarrow as pa
 
-        if not self.pending:
+        if not self.n_pending:
             return
-        data = np.vstack(self.pending)
-        self.pending, self.n_pending = [], 0
-        self.writer.write_table(pa.Table.from_arrays([pa.array(np.ascontiguousarray(data[:, j]))
-                                                      for j in range(data.shape[1])], schema=self.schema))
+        n, self.n_pending = self.n_pending, 0
+        self.writer.write_table(pa.Table.from_arrays([pa.array(c[:n]) for c in self.columns], schema=self.schema))
 
     def close(self):
         self._flush()
@@ -196,50 +211,3 @@ def sink_for(path: Path):
         raise UserError(f"--output {path}: a folder; give a file name such as {path / 'results.csv'}")
     _parent_exists(path)
     return SINKS[path.suffix.lower()](path)
-
-
-class Recorder:
-    """What the master writes every step into: the rows of every *every*-th step (and the
-    last) to *sink*, every row to the step metrics. ``first(t, row)`` at initialization,
-    then ``steps(k0, rows)`` for the rows after steps k0, k0 + 1, ... (in order),
-    ``close()``."""
-
-    def __init__(self, sink, names, n_steps: int, start: float, h: float, every: int = 1):
-        self.sink, self.names, self.n_steps, self.start, self.h, self.every = sink, names, n_steps, start, h, every
-        # kept whole in memory, every step: the metrics can come from the rows (step_metrics) when
-        # asked for, and the run does not pay for them; otherwise they are streamed
-        self.stream = StepStream(names) if not (isinstance(sink, MemorySink) and every == 1) else StepStream([])
-        self.done = 0   # steps recorded
-        sink.open(names, n_steps // every + 1 + (n_steps % every > 0))
-
-    def first(self, row):
-        row = np.asarray(row, float)[None, :]
-        t = np.array([self.start])
-        self.sink.write_many(t, row)
-        if self.stream:
-            self.stream.add(t, row)
-
-    def steps(self, k0: int, rows):
-        """The rows after steps k0 .. k0 + len(rows) - 1."""
-        check_interrupt()   # Ctrl-C is noted during the steps, acted on between them
-        rows = np.asarray(rows, float)
-        if not len(rows):
-            return
-        ks = np.arange(k0, k0 + len(rows))
-        times = self.start + (ks + 1) * self.h
-        keep = ((ks + 1) % self.every == 0) | (ks + 1 == self.n_steps)
-        if keep.all():
-            self.sink.write_many(times, rows)
-        elif keep.any():
-            self.sink.write_many(times[keep], rows[keep])
-        if self.stream:
-            self.stream.add(times, rows)
-        self.done = int(ks[-1]) + 1
-
-    def close(self):
-        """``(time, values)`` of the sink, and the step metrics of every step (None for a run
-        kept whole in memory: :func:`helifmu.report.metrics.step_metrics` of its rows gives them)."""
-        time, values = self.sink.close()
-        if isinstance(self.sink, MemorySink) and self.every == 1:
-            return time, values, None
-        return time, values, (self.stream.metrics() if self.stream else [])

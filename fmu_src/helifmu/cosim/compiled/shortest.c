@@ -123,6 +123,15 @@ static void ryu_d2d(uint64_t mantissa, uint32_t exponent, uint64_t *digits, int3
         output = vr + ((vr == vm && (!accept_bounds || !vm_trailing_zeros)) || last_removed >= 5);
     } else {
         int round_up = 0;
+        const uint64_t vp100 = vp / 100, vm100 = vm / 100;
+        if (vp100 > vm100) {   /* two digits at once, the common case (as Ryu's d2s.c) */
+            const uint64_t vr100 = vr / 100;
+            round_up = (uint32_t)(vr - 100 * vr100) >= 50;
+            vr = vr100;
+            vp = vp100;
+            vm = vm100;
+            removed += 2;
+        }
         for (;;) {
             const uint64_t vp10 = vp / 10, vm10 = vm / 10;
             if (vp10 <= vm10)
@@ -173,9 +182,27 @@ static int shortest(double x, char *out)
         "8081828384858687888990919293949596979899";
     char d[24];
     int n = 0;
-    uint64_t v = digits;
+    uint32_t v;
+    if (digits >> 32) {   /* 10 to 17 digits: the last 8, then the rest, in 32-bit arithmetic */
+        const uint64_t q = digits / 100000000;
+        const uint32_t low = (uint32_t)(digits - 100000000 * q);
+        const uint32_t c = low % 10000, b = low / 10000;   /* two halves of 4 digits, independent */
+        const uint32_t c0 = c % 100, c1 = c / 100, b0 = b % 100, b1 = b / 100;
+        d[0] = pairs[2 * c0 + 1];
+        d[1] = pairs[2 * c0];
+        d[2] = pairs[2 * c1 + 1];
+        d[3] = pairs[2 * c1];
+        d[4] = pairs[2 * b0 + 1];
+        d[5] = pairs[2 * b0];
+        d[6] = pairs[2 * b1 + 1];
+        d[7] = pairs[2 * b1];
+        n = 8;
+        v = (uint32_t)q;
+    } else {
+        v = (uint32_t)digits;
+    }
     while (v >= 100) {   /* two digits at a time, reversed */
-        const unsigned r = (unsigned)(v % 100);
+        const uint32_t r = v % 100;
         v /= 100;
         d[n++] = pairs[2 * r + 1];
         d[n++] = pairs[2 * r];
