@@ -16,7 +16,7 @@ pytestmark = pytest.mark.skipif(not compiled.available(), reason="the compiled l
 
 @pytest.mark.parametrize("piece, queued", [(7, 1), (2000, 4)])
 def test_the_same_bytes_and_metrics_whatever_the_pieces(built, tmp_path, monkeypatch, piece, queued):
-    ssp = built["native/HelicopterLoop"]
+    ssp = built["native/HelicopterLoop.ssp"]
     ref = Master(ssp).run(60, sink=CsvSink(tmp_path / "ref.csv"))
     monkeypatch.setattr(compiled.CompiledLoop, "PIECE", piece)
     monkeypatch.setattr(Recorder, "QUEUED", queued)   # 1: the writing behind at every piece
@@ -33,7 +33,7 @@ def test_parquet_row_groups_end_on_the_blocks(built, tmp_path, stop, interval, g
     import pyarrow.parquet as pq
 
     path = tmp_path / "r.parquet"
-    Master(built["native/HelicopterLoop"]).run(stop, sink=ParquetSink(path), output_interval=interval)
+    Master(built["native/HelicopterLoop.ssp"]).run(stop, sink=ParquetSink(path), output_interval=interval)
     meta = pq.ParquetFile(path).metadata
     assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == groups
     table = pq.read_table(path)
@@ -65,10 +65,10 @@ class _Shut(CsvSink):
 def test_an_error_of_the_writing_is_raised(built, tmp_path):
     sink = _Full(tmp_path / "r.csv")
     with pytest.raises(OSError, match="No space left"):
-        Master(built["native/HelicopterLoop"]).run(60, sink=sink)
+        Master(built["native/HelicopterLoop.ssp"]).run(60, sink=sink)
     assert sink.f.closed
     with pytest.raises(PermissionError):
-        Master(built["native/HelicopterLoop"]).run(60, sink=_Shut(tmp_path / "s.csv"))
+        Master(built["native/HelicopterLoop.ssp"]).run(60, sink=_Shut(tmp_path / "s.csv"))
 
 
 def test_the_figures_copy_takes_more_rows_than_announced(tmp_path):

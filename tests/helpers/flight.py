@@ -65,23 +65,34 @@ def fly(heli_fmu, ctrl_fmu, references, stop: float, h: float = 0.01, plant=None
     ctrl.s.setReal(in_vr + ref_vr, x + ref_at(0.0))
     heli.s.exitInitializationMode()
     ctrl.s.exitInitializationMode()
+
+    def step(t, x, r):
+        ctrl.s.setReal(in_vr + ref_vr, x + r)
+        ctrl.s.doStep(t, h)
+        c = ctrl.s.getReal(cmd_out)
+        heli.s.setReal(cmd_in, c)
+        heli.s.doStep(t, h)
+        return c, heli.s.getReal(out_vr)
+
+    flight = _record(step, x, ref_at, stop, h)
+    for sl in (heli, ctrl):
+        sl.s.terminate()
+        sl.s.freeInstance()
+    return flight
+
+
+def _record(step, x, ref_at, stop: float, h: float) -> Flight:
+    """The flight from state *x*: at each communication point t, ``step(t, x, r)`` gives the
+    commands for the step and the state after it."""
     n = int(round(stop / h))
     times, qs, rs, cs = np.arange(n + 1) * h, np.empty((n + 1, 12)), np.empty((n + 1, 4)), np.empty((n + 1, 6))
     qs[0] = x
     for k in range(n):
         t = k * h
         r = ref_at(t)
-        ctrl.s.setReal(in_vr + ref_vr, x + r)
-        ctrl.s.doStep(t, h)
-        c = ctrl.s.getReal(cmd_out)
-        heli.s.setReal(cmd_in, c)
-        heli.s.doStep(t, h)
-        x = heli.s.getReal(out_vr)
+        c, x = step(t, x, r)
         qs[k + 1], rs[k], cs[k] = x, r, c
     rs[n], cs[n] = ref_at(stop), cs[n - 1]
-    for sl in (heli, ctrl):
-        sl.s.terminate()
-        sl.s.freeInstance()
     return Flight(times, qs, rs, cs)
 
 
@@ -107,20 +118,15 @@ def fly_python(references, stop: float, h: float = 0.01, plant=None, controller=
     ctrl = FlightController(**(controller or {}))
     ref_at = _reference_table(references)
     x = list(heli.x)
-    s = ctrl.start(x)
-    n = int(round(stop / h))
-    times, qs, rs, cs = np.arange(n + 1) * h, np.empty((n + 1, 12)), np.empty((n + 1, 4)), np.empty((n + 1, 6))
-    qs[0] = x
-    for k in range(n):
-        t = k * h
-        r = ref_at(t)
-        out, s = ctrl.step(x, r, s, h)
+    memory = [ctrl.start(x)]   # the controller's own state, carried from step to step
+
+    def step(t, x, r):
+        out, memory[0] = ctrl.step(x, r, memory[0], h)
         c = list(out[:6])
         heli.advance(h, c, t)
-        x = list(heli.x)
-        qs[k + 1], rs[k], cs[k] = x, r, c
-    rs[n], cs[n] = ref_at(stop), cs[n - 1]
-    return Flight(times, qs, rs, cs)
+        return c, list(heli.x)
+
+    return _record(step, x, ref_at, stop, h)
 
 
 def yaw_error(q6, q6_ref):
