@@ -1,4 +1,4 @@
-"""A nonlinear flight controller for the helicopter of :mod:`helifmu.coefficients`.
+"""A nonlinear flight controller for the helicopter of :mod:`helifmu.models.helicopter.coefficients`.
 
 Sampled at each communication point and held in between (zero-order hold):
 
