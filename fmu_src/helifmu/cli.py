@@ -2,11 +2,14 @@
 
 :class:`helifmu.errors.UserError` is a mistake of the user's (a bad option, an unknown variable, a value an
 FMU refuses, a bad file): :func:`run` prints ``prog: message`` on stderr and returns 2;
-with ``--debug`` among the arguments the traceback is shown instead.
+with ``--debug`` among the arguments the traceback is shown instead. Output piped into a
+command that stops reading (``| head``) ends the tool quietly with status 141, as a
+SIGPIPE would.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -93,3 +96,11 @@ def run(prog: str, main, argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        if debug:
+            raise
+        # the reader is gone: nothing more to say, and nothing at exit's flush either
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return 141

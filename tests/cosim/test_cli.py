@@ -3,6 +3,7 @@ and the rule, exit status 2, no traceback (one with --debug); complete --help; r
 where the user asks, streamed, thinned, as CSV or MATLAB."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -53,6 +54,20 @@ def test_loop_files_that_are_not_an_ssp(built, tmp_path):
     _one_line_error(_run([LOOP, str(tmp_path / "HelicoptrLoop.ssp")], tmp_path), "HelicoptrLoop.ssp: no such file")
     r = _run([LOOP, str(tmp_path / "nothing.ssp"), "--debug"], tmp_path)
     assert r.returncode != 0 and "Traceback" in r.stderr          # --debug shows it
+
+
+def test_output_piped_into_a_reader_that_stops(built, tmp_path):
+    """``helifmu-loop ... | head -1``, the reader gone before the tool prints: the tool ends
+    quietly (status 141, as a SIGPIPE would) instead of a BrokenPipeError traceback."""
+    read, write = os.pipe()
+    os.close(read)                                        # the reader has stopped reading
+    try:
+        r = subprocess.run([LOOP, str(built["native/HelicopterLoop.ssp"]), "--stop-time", "1", "--no-progress"],
+                           stdout=write, stderr=subprocess.PIPE, text=True, cwd=tmp_path, timeout=120)
+    finally:
+        os.close(write)
+    assert r.returncode == 141, r.stderr
+    assert r.stderr == ""
 
 
 def test_linearize_refuses_what_the_fmu_refuses(tmp_path):
