@@ -187,6 +187,30 @@ def test_a_worker_keeps_its_fmus_from_chunk_to_chunk(built, tmp_path):
     _same_rows([{**rows[2], "sample": 1}], [rows[0]])
 
 
+def _refused_in_initialization(ssp_bytes, settings):
+    from helifmu.campaign import worker
+    from helifmu.cosim.engine import DISCARD, EngineError
+
+    def refuse(*args, **kwargs):
+        raise EngineError(DISCARD, 0, "refused while initializing")
+
+    worker.initialize = refuse
+    return worker.run_chunk(ssp_bytes, settings, [(0, -1, {})])[0][0]
+
+
+def test_a_run_refused_in_initialization_records_no_row(built, tmp_path):
+    """A run whose initialization is refused has recorded nothing: no end time and no metrics
+    from rows that were never written."""
+    from helifmu.campaign.cli import check
+    from tests.helpers.raw_host import isolated
+
+    settings = check(read_spec(_spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=1.0)))
+    row = isolated(_refused_in_initialization, built["native/HelicopterLoop.ssp"].read_bytes(), settings)
+    assert row["status"] == "discard" and "refused while initializing" in row["message"]
+    assert math.isnan(row["end_time"])
+    assert not any(k.startswith(("rise", "settling", "overshoot")) for k in row), row
+
+
 def test_a_run_past_its_timeout_is_a_row(built, tmp_path):
     path = _spec(tmp_path, built["native/HelicopterLoop.ssp"], stop_time=60.0, samples=2, timeout=1e-6)
     rows = run_campaign(read_spec(path), tmp_path / "runs.csv", workers=1, progress=False)[0].to_pylist()

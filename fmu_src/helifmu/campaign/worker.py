@@ -89,7 +89,7 @@ class Session:
         if self.tables:
             loop.table(self.player, *self.tables[reference])
         rows = np.empty((n_steps + 1, len(self.recorded)))
-        done, status, message, limits = 0, "ok", "", {}
+        done, status, message, limits = -1, "ok", "", {}   # -1: nothing recorded yet
         try:
             try:
                 initialize(loop, self.system, {**self.base, **values}, start, s["tolerance"], gauss_seidel,
@@ -98,6 +98,7 @@ class Session:
                 self.used = True
             limits = {k: v for k, v in read_back(loop, self.system).items() if k in LIMIT_NAMES}
             rows[0] = loop.values()[self.recorded_index]
+            done = 0
             try:
                 for k0, block in steps(loop, start, h, n_steps, gauss_seidel,
                                        deadline=loop.clock() + s["timeout"]):
@@ -107,7 +108,8 @@ class Session:
                 loop.terminate()
         except EngineError as e:
             status = STATUS.get(e.status, "error")
-            done = e.step if e.step is not None else 0
+            if done >= 0:   # refused while stepping: the rows up to the step that failed
+                done = e.step if e.step is not None else 0
             message = str(failure(self.system, e))
             if status == "timeout":
                 message = (f"timeout = {s['timeout']:g} s of wall time reached at t = "
