@@ -64,6 +64,25 @@ def test_an_fmu_missing_in_the_ssp_is_named_by_the_ssps_path(built, tmp_path):
     assert "helifmu_master_" not in line
 
 
+@pytest.mark.parametrize("engine", ["compiled", "fmpy"])
+def test_an_fmu_that_refuses_to_instantiate_is_one_line_in_its_words(built, tmp_path, engine):
+    """An FMU whose modelDescription has another GUID than its binary refuses fmi2Instantiate:
+    one line with the component and the FMU's own reason, from either engine."""
+    ssp = built["native/HelicopterLoop.ssp"]
+    with zipfile.ZipFile(ssp) as z:
+        member = next(n for n in z.namelist() if n.endswith("Helicopter.fmu"))
+        fmu = tmp_path / "Helicopter.fmu"
+        fmu.write_bytes(z.read(member))
+    with zipfile.ZipFile(fmu) as z:
+        md = z.read("modelDescription.xml").decode()
+    guid = md.split('guid="{', 1)[1][:36]
+    other = ("0" if guid[0] != "0" else "1") + guid[1:]
+    _ssp_with(fmu, tmp_path / "other.fmu", {"modelDescription.xml": md.replace(guid, other)})
+    bad = _ssp_with(ssp, tmp_path / "guid.ssp", {member: (tmp_path / "other.fmu").read_bytes()})
+    _one_line(_run([LOOP, bad, "--engine", engine, "--stop-time", "1", "--no-progress"], tmp_path),
+              "Helicopter: fmi2Instantiate:", "is not the GUID of this FMU")
+
+
 def test_ctrl_c_with_the_python_fmus_is_interrupted_130(built, tmp_path):
     p = subprocess.Popen([LOOP, str(built["HelicopterLoop.ssp"]), "--stop-time", "3600", "--no-progress", "--no-plot",
                           "-o", str(tmp_path / "r.csv")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -11,7 +11,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard
 
 from .adapters import slave_of
-from .engine import DEADLINE, DISCARD, Engine, EngineError
+from .engine import DEADLINE, DISCARD, ERROR, Engine, EngineError
 
 
 class FmpyEngine(Engine):
@@ -58,7 +58,13 @@ class FmpyEngine(Engine):
             s.log.messages.clear()
             self.spent[i] = 0.0
             if self.phase[i] == "new":
-                self._call(i, s.instantiate)
+                try:
+                    self._call(i, s.instantiate)
+                except EngineError:
+                    raise
+                except Exception:   # fmpy: "Failed to instantiate model"; the FMU said why
+                    raise EngineError(ERROR, i, s.log.refusal(None) if s.log.failed() else
+                                      "fmi2Instantiate failed (the FMU gave no reason)") from None
                 self.phase[i] = "instantiated"
             elif reset:
                 self._call(i, s.reset)

@@ -186,7 +186,10 @@ class Master:
         t_wall = _time.perf_counter()
         system = self.system
         gauss_seidel = self.ordering == "gauss-seidel"
-        engine = open_engine(name, system)
+        try:
+            engine = open_engine(name, system)
+        except EngineError as e:   # an FMU refused to be instantiated
+            raise failure(system, e) from None
         stopped, parameters, initialized, rec, bar, pacer = None, {}, False, None, None, None
         try:
             try:
