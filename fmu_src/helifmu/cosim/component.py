@@ -35,6 +35,7 @@ class Component:
                             f"Exchange FMUs of FMI 2.0 (models/native/)")
         self.dir = extract(str(fmu), unzipdir=str(workdir / name))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.variable = {v.name: v for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
         self.output_vrs = [self.vr[n] for n in self.outputs]
         if model_exchange and self.md.modelExchange is None:
@@ -51,7 +52,7 @@ class Component:
 
     def settable(self, var: str) -> bool:
         """Whether *var* (a variable it has) can be set: not an output it calculates."""
-        v = self.md.modelVariables[self.vr[var]]
+        v = self.variable[var]
         return not (v.causality == "output" and v.initial != "exact")
 
     def binary(self) -> str:
