@@ -92,7 +92,8 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
                     "(OUT/<model>.fmu) and, where it has one, its native C twin as FMI 2.0 (OUT/native/<model>.fmu) "
                     "and FMI 3.0 (OUT/fmi3/<model>.fmu) (HelicopterLoop, the closed loop in one FMU: native only); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
                     "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp); and the "
-                    "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop.")
+                    "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop. With --exporter "
+                    "pythonfmu: only the Python models' slaves, built by stock pythonfmu into OUT/pythonfmu/<model>.fmu.")
     parser.add_argument("-o", "--out", type=Path, default=default_out, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")
@@ -103,6 +104,10 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
     parser.add_argument("--parameter-set", default="nominal", choices=list(loop_parameter_sets()),
                         help="the parameter set the SSPs bind: what OMSimulator, libcosim and ecos apply (every set "
                              "is in each SSP for helifmu-loop --parameter-set)")
+    parser.add_argument("--exporter", choices=("runtime", "pythonfmu"), default="runtime",
+                        help="runtime: every FMU on the project's C runtime; pythonfmu: the Python models' slaves "
+                             "(models/<model>/slave.py) built by stock `pythonfmu build`, its own C++ binary, into "
+                             "OUT/pythonfmu/ (no FMU state checks, no ModelStructure InitialUnknowns: see README)")
     parser.add_argument("--list", action="store_true", help="list the models and their kinds and exit")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = parser.parse_args(argv)
@@ -115,6 +120,19 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
         return 0
     if not args.references.is_file():
         raise UserError(f"--references {args.references}: no such file")
+    if args.exporter == "pythonfmu":
+        from .stock import build_stock
+
+        names = args.models or list(MODELS)
+        try:
+            if "References" in names:
+                read_references(args.references)   # errors name the user's file, before any build
+            built = build_stock(args.out, [MODELS[n] for n in names], {"references": args.references})
+        except ValueError as e:   # a bad data file, named with its line
+            raise UserError(str(e)) from None
+        for fmu in built:
+            print(f"built {fmu}")
+        return 0
     for line in left_out(find_compilers()):
         print(f"build_fmu.py: {line}")
     try:

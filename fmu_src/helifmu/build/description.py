@@ -17,10 +17,9 @@ from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 from .. import __version__
+from ..models.hooks import DEFAULT_EXPERIMENT
 from ..variables import QUANTITIES, UNITS, Table
 
-#: The default experiment of every FMU: (startTime, stopTime, stepSize, tolerance).
-DEFAULT_EXPERIMENT = (0.0, 10.0, 0.01, 1e-6)
 #: The categories of the runtime's log messages (one per status).
 LOG_CATEGORIES = (("logStatusWarning", "Messages with status fmi2Warning"),
                   ("logStatusDiscard", "Messages with status fmi2Discard: why a step was refused"),

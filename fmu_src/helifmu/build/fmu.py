@@ -2,7 +2,8 @@
 
 Every kind is the runtime (``runtime.h``) under its FMI layer (``fmi2.c`` or ``fmi3.c``) with
 the model's generated ``model.h``: the native kinds with its hand-written C hooks, the Python
-kind with ``python.h`` and the ``helifmu`` package in ``resources/``. Each is compiled for
+kind with ``python.h`` and the ``helifmu`` package in ``resources/`` (with pythonfmu's
+authoring API, which the models' slaves subclass, as ``helifmu/vendor/pythonfmu``). Each is compiled for
 64-bit Linux with the system C compiler and for 64-bit Windows with MinGW-w64 where
 installed, into the platform folders of its FMI version, and ships its C sources in
 ``sources/`` (listed in the modelDescription for FMI 2.0, in ``buildDescription.xml`` for
@@ -74,21 +75,37 @@ def package_files() -> list[Path]:
     return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
 
 
+def pythonfmu_files() -> dict[str, Path]:
+    """pythonfmu's files that a Python FMU bundles, by name: the Python files of its package's
+    top level (what pythonfmu's own builder embeds in its FMUs) and its licence."""
+    import importlib.metadata
+
+    import pythonfmu
+
+    files = {p.name: p for p in sorted(Path(pythonfmu.__file__).parent.glob("*.py"))}
+    dist = importlib.metadata.distribution("pythonfmu")
+    licences = [Path(dist.locate_file(f)) for f in dist.files or () if f.name.startswith("LICENSE")]
+    files.update({"LICENSE": licences[0]} if licences else {})
+    return files
+
+
 def source_tag() -> str:
-    """Hash of the bundled package: the private module name of a Python FMU's code."""
+    """Hash of the bundled package and pythonfmu: the private module name of a Python FMU's code."""
     import hashlib
 
     h = hashlib.sha256()
     for p in package_files():
         h.update(str(p.relative_to(PACKAGE)).encode() + b"\0" + p.read_bytes())
+    for name, p in pythonfmu_files().items():
+        h.update(f"vendor/pythonfmu/{name}".encode() + b"\0" + p.read_bytes())
     return h.hexdigest()[:12]
 
 
 def _header(model, kind: str, guid: str, data: dict) -> str:
     tolerance = DEFAULT_EXPERIMENT[3]
     kind = "python" if kind == "python" else "native"   # the hooks: the FMI version does not matter
-    hooks = model.hooks
-    python = ((hooks.__module__.split(".", 1)[1], hooks.__name__, source_tag(), hooks.n_internal, python_library())
+    slave = model.slave
+    python = ((slave.__module__.split(".", 1)[1], slave.__name__, source_tag(), slave.n_internal, python_library())
               if kind == "python" else None)
     return model.header(kind, model.name, guid, tolerance, table=model.table_of(kind), data=data, python=python,
                         **model.options)
@@ -127,9 +144,14 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
     if kind == "python":
         root = stage / "resources"
         shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
+        vendor = root / "helifmu" / "vendor"
+        (vendor / "pythonfmu").mkdir(parents=True)
+        (vendor / "__init__.py").write_text('"""What a Python FMU bundles beside helifmu: pythonfmu (its licence in it)."""\n')
+        for name, path in pythonfmu_files().items():
+            shutil.copy(path, vendor / "pythonfmu" / name)
         for option, file_name in model.data:
             shutil.copy(data[option], root / file_name)
-        model.hooks(str(root))  # a bad data file fails the build, not the FMU
+        model.slave(str(root))  # a bad data file fails the build, not the FMU
         resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
     generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
     description = model.description + ("" if kind == "python" else " (native C99)")

@@ -1,14 +1,16 @@
 """The FMUs of the project, one descriptor each: what every build, test and CI step loops over.
 
 One folder per model (``helicopter/``, ``controller/``, ``references/``, ``loop/``: the three composed), each with its
-variable table, its Python hooks (the Python FMU), its ``model.h`` writer, its hand-written
+variable table, its Python hooks and its pythonfmu slave (``slave.py``: one class, both the
+``Fmi2Slave`` and the hooks: the Python FMU), its ``model.h`` writer, its hand-written
 C hooks (the native twin) and its documentation sections. A :class:`Model` holds them as
 objects; each is built in the kinds :attr:`Model.kinds`: ``python`` (``models/<name>.fmu``:
 the runtime in C calling the bundled Python code, FMI 2.0), ``native``
 (``models/native/<name>.fmu``: C only, FMI 2.0) and ``fmi3`` (``models/fmi3/<name>.fmu``:
 the native model's C as an FMI 3.0 FMU).
 
-Standard library only: the Python FMUs import this package to reach their hooks.
+Standard library and pythonfmu's authoring API only: the Python FMUs import this package to
+reach their slaves.
 """
 from __future__ import annotations
 
@@ -19,16 +21,17 @@ from typing import Callable
 from ..paths import RUNTIME
 from ..variables import Table
 from .controller import docs as controller_docs, model_h as controller_h
-from .controller.hooks import ControllerHooks
+from .controller.slave import Controller
 from .controller.table import CONTROLLER
 from .helicopter import docs as helicopter_docs, model_h as helicopter_h
-from .helicopter.hooks import HelicopterHooks, HelicopterNEHooks
+from .helicopter.slave import Helicopter, HelicopterNE
 from .helicopter.table import HELICOPTER, HELICOPTER_ME
 from .hooks import Hooks
 from .loop import docs as loop_docs, model_h as loop_h
 from .loop.table import LOOP
 from .references import docs as references_docs, model_h as references_h
-from .references.hooks import REFERENCE_FILE, ReferencesHooks
+from .references.hooks import REFERENCE_FILE
+from .references.slave import References
 from .references.table import REFERENCES
 
 HERE = Path(__file__).resolve().parent
@@ -49,8 +52,11 @@ class Model:
         Its variables (``models/<model>/table.py``).
     description : str
         One sentence: the FMU's description.
-    hooks : type
-        The :class:`helifmu.models.hooks.Hooks` class that the Python FMU runs.
+    slave : type
+        The class the Python FMU runs (``models/<model>/slave.py``): a pythonfmu ``Fmi2Slave``
+        (what stock ``pythonfmu build`` exports, ``build_fmu.py --exporter pythonfmu``) and a
+        :class:`helifmu.models.hooks.Hooks` (what ``runtime/python.h`` calls, as
+        ``PY_MODULE``/``PY_CLASS``: its module below ``helifmu`` and its name, the modelIdentifier).
     header : callable
         Writes its ``model.h``: ``header(kind, identifier, guid, tolerance, table=, data=,
         python=, **options)`` (*kind* ``native`` or ``python``).
@@ -70,7 +76,7 @@ class Model:
         For Model Exchange: ``derivatives(table)``, the states and inputs each state
         derivative of the table depends on (the modelDescription's ModelStructure).
     python_fmu : bool
-        Whether it has a Python FMU (kind ``python``); False: native kinds only (*hooks* None).
+        Whether it has a Python FMU (kind ``python``); False: native kinds only (*slave* None).
     stop_time : float, optional
         The stopTime of its DefaultExperiment, if not the build's default (10 s).
     """
@@ -78,7 +84,7 @@ class Model:
     name: str
     table: Table
     description: str
-    hooks: type[Hooks] | None
+    slave: type[Hooks] | None
     header: Callable[..., str]
     documentation: Callable[[], tuple]
     native: tuple[Path, ...] = ()
@@ -106,20 +112,20 @@ MODELS = {m.name: m for m in (
     Model("Helicopter", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011): fuselage and constant-speed "
           "main rotor, Kane's method, eqs. (14) and (34)",
-          HelicopterHooks, helicopter_h.model_h, helicopter_docs.sections,
+          Helicopter, helicopter_h.model_h, helicopter_docs.sections,
           (HERE / "helicopter" / "helicopter.h", HERE / "helicopter" / "dopri5.h"), options={"derivation": "kane"},
           native_table=HELICOPTER_ME, derivatives=helicopter_h.derivative_dependencies),
     Model("HelicopterNE", HELICOPTER,
           "Small-size helicopter of Sandino, Bejar and Ollero (RED-UAS 2011), equations of motion derived "
           "by Newton-Euler (the paper's comparison, section 3.4)",
-          HelicopterNEHooks, helicopter_h.model_h, helicopter_docs.sections, options={"derivation": "newton_euler"}),
+          HelicopterNE, helicopter_h.model_h, helicopter_docs.sections, options={"derivation": "newton_euler"}),
     Model("Controller", CONTROLLER,
           "Nonlinear flight controller for the Helicopter FMU: position loops with integral action, "
           "attitude loop inverting eq. (34) with the rotor's gyroscopic terms, yaw through the tail rotor",
-          ControllerHooks, controller_h.model_h, controller_docs.sections, (HERE / "controller" / "controller.h",)),
+          Controller, controller_h.model_h, controller_docs.sections, (HERE / "controller" / "controller.h",)),
     Model("References", REFERENCES,
           "Piecewise-constant references q1_ref, q2_ref, q3_ref, q6_ref read from a CSV file",
-          ReferencesHooks, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h", RUNTIME / "steptable.h"),
+          References, references_h.model_h, references_docs.sections, (HERE / "references" / "references.h", RUNTIME / "steptable.h"),
           data=(("references", REFERENCE_FILE),)),
     Model("HelicopterLoop", LOOP,
           "The closed loop in one FMU: the Helicopter flown by the Controller ticking every control_period, "

@@ -22,6 +22,10 @@ import struct
 
 from ..variables import Table
 
+#: The default experiment of every FMU: (startTime, stopTime, stepSize, tolerance); the
+#: tolerance is the hooks' until fmi2SetupExperiment gives one.
+DEFAULT_EXPERIMENT = (0.0, 10.0, 0.01, 1e-6)
+
 
 class Hooks:
     """Base of the models: :attr:`v` and :attr:`w` over the bytearrays the runtime fills.
