@@ -121,3 +121,29 @@ def raising_step(fmu: str, work: str) -> dict:
     status, values = raw.get(c, "q1_ref")
     _note(raw, work, "fmi2GetReal", status)
     return {"init": init, "step": step, "get": status}
+
+
+def replay(fmu: str, work: str, values: dict, steps: int = 30) -> dict:
+    """Set *values*, initialize, 20 steps of 0.01 s; then a state, serialized; *steps* more
+    steps (every output recorded); the bytes deserialized and set; the same steps again.
+    ``first`` and ``again``: the outputs after each step; ``statuses``: every state call's."""
+    raw = RawFMU(fmu, extract(fmu, str(Path(work) / "unzip")))
+    outputs = [v.name for v in raw.md.modelVariables if v.causality == "output"]
+    c = raw.instantiate()
+    statuses = raw.init(c, **values) + [raw.do_step(c, 0.01 * i, 0.01) for i in range(20)]
+    status, state = raw.get_state(c)
+    status_bytes, data = raw.serialize(c, state)
+    statuses += [status, status_bytes, raw.free_state(c, state)[0]]
+
+    def run():
+        out = []
+        for i in range(20, 20 + steps):
+            statuses.append(raw.do_step(c, 0.01 * i, 0.01))
+            out.append(raw.get(c, *outputs)[1])
+        return out
+
+    first = run()
+    status, state = raw.deserialize(c, data)
+    statuses += [status, raw.f("SetFMUstate")(c, ctypes.c_void_p(state))]
+    again = run()
+    return {"first": first, "again": again, "statuses": statuses, "state_bytes": len(data)}
