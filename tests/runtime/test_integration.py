@@ -231,7 +231,8 @@ fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 def test_binaries_export_fmi2_and_link_no_python(helicopter_fmu, tmp_path):
     """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the binary (the
-    project's runtime, no pythonfmu) exports every FMI 2.0 co-simulation function and links
+    project's runtime, no pythonfmu library: of pythonfmu only its Python files, the authoring
+    API the slaves subclass, in resources/helifmu/vendor/) exports every FMI 2.0 co-simulation function and links
     no Python: it looks up the functions of runtime/pyapi.h (the stable ABI) at run time, in
     the process or in the libpython / python3.dll it loads."""
     import zipfile
@@ -240,7 +241,10 @@ def test_binaries_export_fmi2_and_link_no_python(helicopter_fmu, tmp_path):
     with zipfile.ZipFile(helicopter_fmu) as z:
         names = set(z.namelist())
         z.extractall(tmp_path)
-    assert "binaries/linux64/Helicopter.so" in names and not any("pythonfmu" in n for n in names)
+    vendored = "resources/helifmu/vendor/pythonfmu/"
+    assert "binaries/linux64/Helicopter.so" in names and not any("pythonfmu" in n for n in names
+                                                                  if not n.startswith(vendored))
+    assert {f"{vendored}fmi2slave.py", f"{vendored}LICENSE"} <= names
     lib = str(tmp_path / "binaries/linux64/Helicopter.so")
     nm = subprocess.run(["nm", "-D", "--defined-only", lib], capture_output=True, text=True, check=True).stdout
     assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm.splitlines()}
