@@ -147,3 +147,18 @@ def replay(fmu: str, work: str, values: dict, steps: int = 30) -> dict:
     statuses += [status, raw.f("SetFMUstate")(c, ctypes.c_void_p(state))]
     again = run()
     return {"first": first, "again": again, "statuses": statuses, "state_bytes": len(data)}
+
+
+def instances(fmu: str, work: str, n: int = 3) -> list:
+    """*n* instances at once, each initialized and stepped, all freed, then *n* more: whether
+    each was made and its statuses."""
+    raw = RawFMU(fmu, extract(fmu, str(Path(work) / "unzip")))
+    out = []
+    for _ in range(2):
+        made = [raw.instantiate(name=f"i{i}") for i in range(n)]
+        out += [(bool(c), raw.init(c) + [raw.do_step(c, 0.0, 0.01)] if c else None) for c in made]
+        _note(raw, work, "instances", out[-n:])
+        for c in made:
+            if c:
+                raw.fmi2FreeInstance(c)
+    return out

@@ -93,6 +93,15 @@ def test_a_state_serialized_and_set_again_replays_bit_for_bit_on_either_exporter
         runs["runtime"]["first"][-1]
 
 
+@pytest.mark.parametrize("name", PYTHON_MODELS)
+def test_instances_of_an_fmu_side_by_side_and_after_a_free_on_either_exporter(built, stock, name, tmp_path):
+    """Three at once, freed, three more (stock pythonfmu 0.7.0 loses the script's globals from
+    the second instance on unless the script gives each back: helifmu.build.stock.script)."""
+    for kind, fmu in _fmus(built, stock, name).items():
+        made = in_new_process("tests.helpers.exporters:instances", str(fmu), str(tmp_path / kind))
+        assert made == [(True, [OK] * 5)] * 6, (kind, made)
+
+
 #: What each probe gives: on the runtime, its result; on stock pythonfmu, the calls noted
 #: before the host died (each line is in the probe's calls.txt) and the signal.
 RUNTIME = {

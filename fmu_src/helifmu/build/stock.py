@@ -3,8 +3,8 @@ build time only): ``OUT/pythonfmu/<Name>.fmu``, pythonfmu's own C++ binary calli
 class (``models/<model>/slave.py``) that the project's runtime calls in ``OUT/<Name>.fmu``.
 
 Each is ``pythonfmu build -f <Name>.py -d OUT/pythonfmu --handle-state --serialize-state
-<helifmu> [references.csv]``, run as a child process: the script is two lines that import
-the model's slave class from the helifmu package, which pythonfmu bundles as a project file
+<helifmu> [references.csv]``, run as a child process: the script (:func:`script`) takes the
+model's slave class from the helifmu package, which pythonfmu bundles as a project file
 beside it in ``resources/`` (with the data files the model reads there); pythonfmu writes
 the modelDescription from the registered variables and embeds its own Python files.
 """
@@ -22,12 +22,21 @@ FOLDER = "pythonfmu"
 
 
 def script(model) -> str:
-    """The script ``pythonfmu build`` takes for *model*: its slave class, imported from the
-    bundled helifmu (pythonfmu finds the ``Fmi2Slave`` subclass among the script's names)."""
+    """The script ``pythonfmu build`` takes for *model*: its slave class from the bundled
+    helifmu, under its own name (pythonfmu takes the script's ``Fmi2Slave`` subclass of the
+    longest ancestry). pythonfmu 0.7.0's binary releases a reference to the script module's
+    globals that it does not own at each fmi2Instantiate (``findClass``): a script that only
+    imports its class loses its globals at the second instance, so each instance gives one back."""
     slave = model.slave
     return (f'"""{model.name}.fmu for stock pythonfmu: the slave {slave.__module__}.{slave.__name__}, from the '
             'helifmu package beside this script."""\n'
-            f"from {slave.__module__} import {slave.__name__}  # noqa: F401\n")
+            f"from {slave.__module__} import {slave.__name__} as Slave\n\n"
+            "#: One reference to this module's globals per instance: what pythonfmu 0.7.0 takes at each instantiation.\n"
+            "_GLOBALS = []\n\n\n"
+            f"class {model.name}(Slave):\n"
+            "    def __init__(self, *args, **kwargs):\n"
+            "        _GLOBALS.append(globals())\n"
+            "        super().__init__(*args, **kwargs)\n")
 
 
 def build_stock_fmu(model, out_dir: Path, work: Path, data: dict) -> Path:
