@@ -161,4 +161,5 @@ def instances(fmu: str, work: str, n: int = 3) -> list:
         for c in made:
             if c:
                 raw.fmi2FreeInstance(c)
+        _note(raw, work, "fmi2FreeInstance", n)
     return out

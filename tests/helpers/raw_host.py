@@ -274,11 +274,13 @@ def isolated(fn, *args, timeout: float = 60.0):
     return value
 
 
-def in_new_process(function: str, *args, timeout: float = 120.0):
+def in_new_process(function: str, *args, timeout: float = 120.0, dying_after: bool = False):
     """``module.function(*args)`` (*function* as ``"tests.area.module:function"``) in a
     new Python process, not a fork: for measurements that a fork of a large process would
     spoil (its pages are copied as the child touches them, and count in its memory). The
-    arguments and the result are Python literals."""
+    arguments and the result are Python literals. *dying_after*: a process that dies once
+    the function has returned its result still gives it (stock pythonfmu's binary may
+    corrupt the heap as its instances are freed or the process ends)."""
     import ast
     import subprocess
     import sys
@@ -286,12 +288,12 @@ def in_new_process(function: str, *args, timeout: float = 120.0):
     module, name = function.split(":")
     args = tuple(str(a) if isinstance(a, Path) else a for a in args)
     code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parents[2])!r}); "
-            f"from {module} import {name}; print(repr({name}(*{args!r})))")
+            f"from {module} import {name}; print(repr({name}(*{args!r})), flush=True)")
     try:
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         raise Crashed(f"{function} hung: killed after {timeout} s") from None
-    if r.returncode != 0:
+    if r.returncode != 0 and not (dying_after and r.returncode < 0 and r.stdout.strip()):
         raise Crashed(f"{function} failed with status {r.returncode}:\n{r.stderr[-3000:]}")
     return ast.literal_eval(r.stdout.strip().splitlines()[-1])
 

@@ -17,7 +17,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from helifmu.build.all import build_loop_ssp, main as build_main
+from helifmu.build.all import main as build_main
 from helifmu.build.stock import FOLDER
 from helifmu.models import MODELS
 from tests.helpers import exporters
@@ -33,11 +33,8 @@ def stock(tmp_path_factory):
     out = tmp_path_factory.mktemp("stock")
     assert build_main(["--exporter", "pythonfmu", "-o", str(out)]) == 0
     folder = out / FOLDER
-    fmus = {name: folder / f"{name}.fmu" for name in PYTHON_MODELS}
-    assert all(f.is_file() for f in fmus.values())
-    for plant in ("Helicopter", "HelicopterNE"):
-        ssp = build_loop_ssp(folder, plant)
-        fmus[ssp.name] = ssp
+    fmus = {p.name if p.suffix == ".ssp" else p.stem: p for p in folder.iterdir()}
+    assert set(fmus) == {*PYTHON_MODELS, "HelicopterLoop.ssp", "HelicopterLoopNE.ssp"}
     return fmus
 
 
@@ -45,11 +42,12 @@ def _fmus(built, stock, name):
     return {"runtime": built[name], "pythonfmu": stock[name]}
 
 
-def _loop(ssp, out) -> bytes:
-    """The closed loop's CSV from helifmu-loop on fmpy, in a new process."""
+def _loop(ssp, out, stock=False) -> bytes:
+    """The closed loop's CSV from helifmu-loop on fmpy, in a new process (of stock FMUs: one
+    that may die after its run, README)."""
     r = subprocess.run([sys.executable, "-m", "helifmu.cosim", str(ssp), "-o", str(out), "--engine", "fmpy",
                         "--no-plot", "--no-progress"], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.returncode == 0 or (stock and r.returncode < 0 and "results: " in r.stdout), r.stderr[-2000:]
     return out.read_bytes()
 
 
@@ -57,7 +55,7 @@ def _loop(ssp, out) -> bytes:
 def test_the_closed_loop_is_the_same_bits_on_either_exporter(built, stock, ssp, tmp_path):
     """The paper's 60 s step experiment: every output of the three FMUs at every 0.01 s."""
     default = _loop(built[ssp], tmp_path / "runtime.csv")
-    assert _loop(stock[ssp], tmp_path / "pythonfmu.csv") == default
+    assert _loop(stock[ssp], tmp_path / "pythonfmu.csv", stock=True) == default
     assert default.count(b"\n") == 6002   # the header and 6001 rows: the run went to its end
 
 
@@ -85,8 +83,8 @@ def test_fmpy_validate_finds_nothing_in_the_default_build_and_no_initial_unknown
                                           ("Controller", {"q1": 0.3, "q3_ref": 1.0, "u6": 0.1})])
 def test_a_state_serialized_and_set_again_replays_bit_for_bit_on_either_exporter(built, stock, name, values,
                                                                                    tmp_path):
-    runs = {kind: in_new_process("tests.helpers.exporters:replay", str(fmu), str(tmp_path / kind), values)
-            for kind, fmu in _fmus(built, stock, name).items()}
+    runs = {kind: in_new_process("tests.helpers.exporters:replay", str(fmu), str(tmp_path / kind), values,
+                                 dying_after=kind == "pythonfmu") for kind, fmu in _fmus(built, stock, name).items()}
     for run in runs.values():
         assert set(run["statuses"]) == {OK} and run["again"] == run["first"]
     assert runs["pythonfmu"]["first"] == runs["runtime"]["first"] and runs["runtime"]["first"][0] != \
@@ -98,7 +96,11 @@ def test_instances_of_an_fmu_side_by_side_and_after_a_free_on_either_exporter(bu
     """Three at once, freed, three more (stock pythonfmu 0.7.0 loses the script's globals from
     the second instance on unless the script gives each back: helifmu.build.stock.script)."""
     for kind, fmu in _fmus(built, stock, name).items():
-        made = in_new_process("tests.helpers.exporters:instances", str(fmu), str(tmp_path / kind))
+        try:
+            made = in_new_process("tests.helpers.exporters:instances", str(fmu), str(tmp_path / kind),
+                                  dying_after=kind == "pythonfmu")
+        except Crashed as e:
+            raise AssertionError(f"{kind}: {e}\n{exporters.calls(str(tmp_path / kind))}") from None
         assert made == [(True, [OK] * 5)] * 6, (kind, made)
 
 

@@ -93,7 +93,8 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
                     "and FMI 3.0 (OUT/fmi3/<model>.fmu) (HelicopterLoop, the closed loop in one FMU: native only); then the SSPs of the closed loop (OUT/HelicopterLoop.ssp, "
                     "OUT/HelicopterLoopNE.ssp, OUT/native/HelicopterLoop.ssp, OUT/fmi3/HelicopterLoop.ssp); and the "
                     "empty folders OUT/results/ (native/, fmi3/) for the results of helifmu-loop. With --exporter "
-                    "pythonfmu: only the Python models' slaves, built by stock pythonfmu into OUT/pythonfmu/<model>.fmu.")
+                    "pythonfmu: only the Python models' slaves, built by stock pythonfmu into OUT/pythonfmu/<model>.fmu, and the "
+                    "SSPs of their loops there.")
     parser.add_argument("-o", "--out", type=Path, default=default_out, help="output folder")
     parser.add_argument("models", nargs="*", metavar="MODEL",
                         help=f"models to build (default: all of {', '.join(MODELS)})")
@@ -130,6 +131,10 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
             built = build_stock(args.out, [MODELS[n] for n in names], {"references": args.references})
         except ValueError as e:   # a bad data file, named with its line
             raise UserError(str(e)) from None
+        folder = Path(args.out) / "pythonfmu"
+        for plant in ("Helicopter", "HelicopterNE"):   # the loops whose three FMUs are there
+            if all((folder / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
+                built.append(build_loop_ssp(folder, plant, args.parameter_set))
         for fmu in built:
             print(f"built {fmu}")
         return 0
