@@ -108,7 +108,8 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
     parser.add_argument("--exporter", choices=("runtime", "pythonfmu"), default="runtime",
                         help="runtime: every FMU on the project's C runtime; pythonfmu: the Python models' slaves "
                              "(models/<model>/slave.py) built by stock `pythonfmu build`, its own C++ binary, into "
-                             "OUT/pythonfmu/ (no FMU state checks, no ModelStructure InitialUnknowns: see README)")
+                             "OUT/pythonfmu/ (a binary that crashes its host on a bad resource folder, a bad state or an exception, "
+                             "and no ModelStructure InitialUnknowns: see README)")
     parser.add_argument("--list", action="store_true", help="list the models and their kinds and exit")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = parser.parse_args(argv)
@@ -122,7 +123,7 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
     if not args.references.is_file():
         raise UserError(f"--references {args.references}: no such file")
     if args.exporter == "pythonfmu":
-        from .stock import build_stock
+        from .stock import FOLDER, build_stock
 
         names = args.models or list(MODELS)
         try:
@@ -131,7 +132,7 @@ def _main(argv, default_out: Path, default_data: dict, also=()) -> int:
             built = build_stock(args.out, [MODELS[n] for n in names], {"references": args.references})
         except ValueError as e:   # a bad data file, named with its line
             raise UserError(str(e)) from None
-        folder = Path(args.out) / "pythonfmu"
+        folder = Path(args.out) / FOLDER
         for plant in ("Helicopter", "HelicopterNE"):   # the loops whose three FMUs are there
             if all((folder / f"{plant if n == 'Helicopter' else n}.fmu").exists() for n in LOOP):
                 built.append(build_loop_ssp(folder, plant, args.parameter_set))
