@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     size = {}
     for d in ("kane", "newton_euler"):   # the Python equations the FMU runs (the generated
         size[d] = equations.load(d).size()  # module also holds their C printing, for the native FMU)
-    runs = {d: [Master(ssp[d]).run(60.0) for _ in range(args.repeat)] for d in ssp}
+    runs = {d: [Master(ssp[d]).run(60.0, step_times=True) for _ in range(args.repeat)] for d in ssp}
     tet = {d: statistics.median(r.step_times["Helicopter"] for r in runs[d]) / 6000 for d in runs}
     q = {d: np.column_stack([runs[d][0][f"Helicopter.q{i}"] for i in range(1, 7)]) for d in runs}
     diff = np.max(np.abs(q["kane"] - q["newton_euler"]), axis=0)

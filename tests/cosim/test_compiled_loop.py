@@ -84,3 +84,15 @@ def test_the_engine_is_refused_where_it_cannot_run(built):
     assert Master(built["native/HelicopterLoop.ssp"], model_exchange=["Helicopter"]).run(1.0).engine == "fmpy"
     with pytest.raises(UserError, match="engine 'fast'"):
         Master(built["native/HelicopterLoop.ssp"], engine="fast")
+
+
+@pytest.mark.parametrize("ssp", ["native/HelicopterLoop", "fmi3/HelicopterLoop"])
+@pytest.mark.parametrize("engine", ["compiled", "fmpy"])
+def test_the_doSteps_are_timed_only_when_asked(built, ssp, engine):
+    master = Master(built[ssp + ".ssp"], engine=engine)
+    assert master.run(2.0).step_times is None
+    timed = master.run(2.0, step_times=True)
+    spent = timed.step_times
+    assert list(spent) == ["Controller", "Helicopter", "References"]
+    assert all(s > 0.0 for s in spent.values()) and sum(spent.values()) < timed.wall_time
+    assert spent["Helicopter"] > spent["References"]   # an integrator against a table's lookup

@@ -68,8 +68,9 @@ class Engine:
     def terminate(self):
         raise NotImplementedError
 
-    def step_times(self) -> list[float]:
-        """The wall time each component spent in its steps since :meth:`setup`."""
+    def step_times(self) -> list[float] | None:
+        """The wall time each component spent in its steps since :meth:`setup` (None: the
+        engine was not asked to time them, ``timed``)."""
         raise NotImplementedError
 
     def clock(self) -> float:

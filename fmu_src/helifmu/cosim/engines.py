@@ -26,11 +26,12 @@ def choose(engine: str, model_exchange: bool = False, real_time: bool = False) -
     return "compiled", None
 
 
-def open_engine(name: str, system, record=None):
+def open_engine(name: str, system, record=None, timed: bool = False):
     """The engine *name* over the opened *system*, recording the outputs *record*
-    (``Component.variable``, default: all); it loads the FMUs' binaries."""
+    (``Component.variable``, default: all), timing each FMU's doSteps if *timed*; it loads
+    the FMUs' binaries."""
     if name == "compiled":
-        return compiled.CompiledLoop(*system.loop_spec(record))
+        return compiled.CompiledLoop(*system.loop_spec(record), timed=timed)
     from .fmpy_engine import FmpyEngine
 
-    return FmpyEngine(system, record)
+    return FmpyEngine(system, record, timed)

@@ -16,11 +16,11 @@ from .engine import DEADLINE, DISCARD, Engine, EngineError
 
 class FmpyEngine(Engine):
     """The components of *system* (opened) through fmpy, the outputs named in *record*
-    (default: all) recorded."""
+    (default: all) recorded; *timed*: each one's doSteps timed (:meth:`step_times`)."""
 
     CHUNK = 256   # Ctrl-C and the progress between two chunks: Python FMUs step slowly
 
-    def __init__(self, system, record=None):
+    def __init__(self, system, record=None, timed: bool = False):
         self.comps = system.components
         self.slaves = [slave_of(c) for c in self.comps]
         names = system.outputs
@@ -28,7 +28,7 @@ class FmpyEngine(Engine):
         self.n_record = len(self.record)
         self.every = record is None   # every output recorded
         self.read = [[] for _ in self.comps]
-        self.spent = [0.0] * len(self.comps)
+        self.spent, self.timed = [0.0] * len(self.comps), timed
         self.phase = ["new"] * len(self.comps)   # new, instantiated, initialized: what the cleanup must undo
         self.done = 0
 
@@ -103,7 +103,8 @@ class FmpyEngine(Engine):
     def run(self, start, h, k0, n_steps, gauss_seidel=True, exchange=True, deadline=0.0, rows=None):
         self.done = 0
         slaves, n = self.slaves, len(self.slaves)
-        clock, spent = _time.perf_counter, self.spent
+        clock = _time.perf_counter if self.timed else float   # float(): 0.0, cheaper than a branch
+        spent = self.spent
         i = 0
         for k in range(k0, k0 + n_steps):
             t = start + k * h
@@ -145,7 +146,7 @@ class FmpyEngine(Engine):
                 self.phase[i] = "instantiated"
 
     def step_times(self):
-        return list(self.spent)
+        return list(self.spent) if self.timed else None
 
     def clock(self):
         return _time.monotonic()

@@ -49,7 +49,7 @@ class Result:
     time: np.ndarray
     values: dict[str, np.ndarray]
     wall_time: float
-    step_times: dict[str, float] | None = None   # wall time in each component's doStep
+    step_times: dict[str, float] | None = None   # wall time in each component's doStep (if asked)
     stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
     parameters: dict | None = None   # every component's parameters after initialization
@@ -125,7 +125,7 @@ class Master:
         self.fallback: str | None = None
 
     def run(self, stop_time: float | None = None, progress: bool = False, sink=None,
-            output_interval: float | None = None, real_time: bool = False) -> Result:
+            output_interval: float | None = None, real_time: bool = False, step_times: bool = False) -> Result:
         """Simulate from the system's start time to *stop_time* (default: the SSD's).
 
         Parameters
@@ -140,6 +140,9 @@ class Master:
             Pace each communication step to the wall clock (a step from t ends no earlier than
             t + h after the start); the Result's ``timing`` then holds the task execution time
             per step (mean, 99th percentile, max) and the overruns.
+        step_times : bool
+            Time each component's doSteps (two clock reads a step, about 1 ms in a 60 s run of
+            the native loop): the Result's ``step_times`` (else None).
 
         Returns
         -------
@@ -172,7 +175,7 @@ class Master:
                 if self.references is not None:
                     self.system.play(self.references)
                 engine = self.engine_to_run(real_time)
-                return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time)
+                return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time, step_times)
             finally:
                 shutil.rmtree(work, ignore_errors=True)
 
@@ -182,11 +185,11 @@ class Master:
         name, self.fallback = choose(self.engine, bool(self.model_exchange), real_time)
         return name
 
-    def _simulate(self, name, start, h, n_steps, progress, sink, every, real_time):
+    def _simulate(self, name, start, h, n_steps, progress, sink, every, real_time, timed):
         t_wall = _time.perf_counter()
         system = self.system
         gauss_seidel = self.ordering == "gauss-seidel"
-        engine = open_engine(name, system)
+        engine = open_engine(name, system, timed=timed)
         stopped, parameters, initialized, rec, bar, pacer = None, {}, False, None, None, None
         try:
             try:
@@ -218,7 +221,7 @@ class Master:
             engine.free()
             time, values, steps_ = rec.close() if rec is not None else (np.zeros(0), {}, None)
         return Result(time, values, _time.perf_counter() - t_wall,
-                      {c.name: spent[i] for i, c in enumerate(system.components)}, stopped,
+                      None if spent is None else {c.name: spent[i] for i, c in enumerate(system.components)}, stopped,
                       pacer.report() if pacer else None, parameters, name, steps_, rec.done)
 
 

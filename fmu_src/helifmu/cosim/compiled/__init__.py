@@ -29,22 +29,38 @@ SHORTEST = Path(__file__).with_name("shortest.c")   # included by loop.c
 STEPTABLE = RUNTIME / "steptable.h"   # included by loop.c
 
 
-def ryu_tables() -> str:
-    """The C text of shortest.c's tables: 5^i (i < 326) to its top 125 bits, and 2^(bits of
-    5^i - 1 + 125) / 5^i + 1 (i < 342), each as {low 64 bits, high 64 bits}, exact."""
-    def pair(v):
-        return f"{{{v & (2**64 - 1)}u, {v >> 64}u}}"
+#: shortest.c's logarithms as multiply and shift, exact (tests/cosim/test_shortest.py checks it)
+#: over its whole range: floor(q log10 2) = (q LOG10_2) >> SHIFT for the binary exponents q of
+#: the doubles, floor(log10(3/4 2^q)) = (q LOG10_2 - LOG10_4_3) >> SHIFT, floor(j log2 10) =
+#: (j LOG2_10) >> SHIFT for the decimal exponents j of the table.
+SHIFT, LOG10_2, LOG10_4_3, LOG2_10 = 20, 315653, 131008, 3483294
+K_MIN, K_MAX = -324, 292   # the decimal exponents k of the table: floor(log10 of 2^-1074 and 2^971)
 
-    split, inv = [], []
-    for i in range(326):
-        p = 5 ** i
-        shift = p.bit_length() - 125
-        split.append(pair(p >> shift if shift >= 0 else p << -shift))
-    for i in range(342):
-        p = 5 ** i
-        inv.append(pair((1 << (p.bit_length() - 1 + 125)) // p + 1))
-    return ("static const uint64_t RYU_POW5_SPLIT[326][2] = {\n" + ",\n".join(split) + "};\n"
-            "static const uint64_t RYU_POW5_INV_SPLIT[342][2] = {\n" + ",\n".join(inv) + "};\n")
+
+def floor_log2_pow10(j: int) -> int:
+    """floor(log2(10^j)), exactly."""
+    return (10 ** j).bit_length() - 1 if j >= 0 else -((10 ** -j).bit_length())
+
+
+def shortest_g(k: int) -> int:
+    """g(k) = floor(10^-k 2^-r) + 1 with r such that 2^127 <= g(k) < 2^128: the table's entry
+    for 10^-k, exact (Python integers)."""
+    r = floor_log2_pow10(-k) - 127
+    if k <= 0:
+        scaled = 10 ** -k << -r if r <= 0 else 10 ** -k >> r
+    else:
+        scaled = (1 << -r) // 10 ** k
+    return scaled + 1
+
+
+def shortest_tables() -> str:
+    """The C text of shortest.c's table (g(k) for K_MIN <= k <= K_MAX, each {high, low} 64
+    bits) and of its logarithms' constants."""
+    rows = ",\n".join(f"{{{g >> 64}u, {g & (2 ** 64 - 1)}u}}" for g in map(shortest_g, range(K_MIN, K_MAX + 1)))
+    return (f"#define SHORTEST_SHIFT {SHIFT}\n#define SHORTEST_LOG10_2 {LOG10_2}\n"
+            f"#define SHORTEST_LOG10_4_3 {LOG10_4_3}\n#define SHORTEST_LOG2_10 {LOG2_10}\n"
+            f"#define SHORTEST_K_MIN ({K_MIN})\n"
+            f"static const uint64_t SHORTEST_G[{K_MAX - K_MIN + 1}][2] = {{\n{rows}}};\n")
 
 
 _lib = None
@@ -68,6 +84,7 @@ _SIGNATURES = {
     "loop_failed": (c_int, [c_void_p]),
     "loop_message": (c_char_p, [c_void_p, c_int]),
     "loop_step_time": (c_double, [c_void_p, c_int]),
+    "loop_time_steps": (None, [c_void_p, c_int]),
     "loop_clock": (c_double, []),
     "loop_csv": (c_long, [c_void_p, c_long, c_int, c_char_p, c_long]),
     "loop_shortest": (c_int, [c_double, c_char_p]),
@@ -86,7 +103,7 @@ def build() -> Path:
     """The compiled loop's library in the user's cache, compiled with ``cc`` if it is not
     there yet; a :class:`BuildError` if it cannot be."""
     source = SOURCE.read_bytes()
-    tables = ryu_tables()
+    tables = shortest_tables()
     tag = hashlib.sha256(source + SHORTEST.read_bytes() + STEPTABLE.read_bytes() + tables.encode() +
                          (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
                          (FMI_HEADERS / "fmi3Functions.h").read_bytes()).hexdigest()[:16]
@@ -99,7 +116,7 @@ def build() -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=path.parent) as tmp:   # then renamed: no half-written library
             out = Path(tmp) / path.name
-            (Path(tmp) / "ryu_tables.h").write_text(tables)
+            (Path(tmp) / "shortest_tables.h").write_text(tables)
             subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-std=c99", "-D_POSIX_C_SOURCE=200809L",
                             f"-I{FMI_HEADERS}", f"-I{tmp}", f"-I{SOURCE.parent}", f"-I{RUNTIME}", str(SOURCE),
                             "-o", str(out), "-ldl", "-lm"],
@@ -173,11 +190,13 @@ class CompiledLoop(Engine):
         Per component, ``(its input's value reference, index into the values read)``.
     record : list of int
         Indices into the values read (all components' reads, concatenated) recorded per step.
+    timed : bool
+        Time each FMU's doSteps (:meth:`step_times`; two clock reads a step).
     """
 
     PIECE = 500   # 1 ms or so: the rows of a piece are written while the next one steps
 
-    def __init__(self, components, reads, inputs, record):
+    def __init__(self, components, reads, inputs, record, timed: bool = False):
         lib = self.lib = library()
         n = len(components)
         enc = lambda key: _array(c_char_p, [(c.get(key) or "").encode() if c.get(key) is not None else None
@@ -188,7 +207,8 @@ class CompiledLoop(Engine):
                                    len(err))
         if not self.handle:
             raise EngineError(3, -1, err.value.decode("utf-8", "replace"))
-        self.names = [c["name"] for c in components]
+        self.names, self.timed = [c["name"] for c in components], timed
+        lib.loop_time_steps(self.handle, int(timed))
         for i, c in enumerate(components):
             if "table" in c:
                 self.table(i, *c["table"])
@@ -250,8 +270,8 @@ class CompiledLoop(Engine):
     def terminate(self):
         self.lib.loop_terminate(self.handle)
 
-    def step_times(self) -> list[float]:
-        return [self.lib.loop_step_time(self.handle, i) for i in range(len(self.names))]
+    def step_times(self) -> list[float] | None:
+        return [self.lib.loop_step_time(self.handle, i) for i in range(len(self.names))] if self.timed else None
 
     def clock(self) -> float:
         return self.lib.loop_clock()
@@ -265,7 +285,7 @@ class CompiledLoop(Engine):
 def shortest(x: float) -> str:
     """*x* as the C writer of :func:`csv_lines` writes it (the shortest form that reads back as
     the same double, as ``repr``)."""
-    buf = ctypes.create_string_buffer(32)
+    buf = ctypes.create_string_buffer(40)
     n = library().loop_shortest(x, buf)
     return buf.raw[:n].decode()
 

@@ -65,6 +65,7 @@ typedef struct {
     int *in_from;                      /* ...from these indices of the values of all components */
     double *in_values;
     int n_in;
+    int timed;                         /* doStep timed (loop_time_steps): two clock reads a step */
     double step_time;                  /* seconds spent in doStep */
     char message[MESSAGE];             /* the last message with status Warning or worse */
     int message_status;
@@ -223,6 +224,8 @@ static int fmi3_exit(Component *k) { return (int)k->exit3(k->c); }
 
 static int fmi2_step(Component *k, double t, double h)
 {
+    if (!k->timed)
+        return (int)k->step(k->c, t, h, fmi2True);
     double t0 = now();
     int s = (int)k->step(k->c, t, h, fmi2True);
     k->step_time += now() - t0;
@@ -232,9 +235,10 @@ static int fmi2_step(Component *k, double t, double h)
 static int fmi3_step(Component *k, double t, double h)
 {
     fmi3Boolean event = fmi3False, end = fmi3False, early = fmi3False;
-    double reached = t, t0 = now();
+    double reached = t, t0 = k->timed ? now() : 0.0;
     int s = (int)k->step3(k->c, t, h, fmi3True, &event, &end, &early, &reached);
-    k->step_time += now() - t0;
+    if (k->timed)
+        k->step_time += now() - t0;
     return s <= fmi2Warning && end ? fmi2Discard : s;   /* the FMU asks to end the run: a refused step */
 }
 
@@ -531,6 +535,13 @@ int loop_terminate(Loop *loop)
 int loop_failed(Loop *loop) { return loop->failed; }
 const char *loop_message(Loop *loop, int i) { return loop->comp[i].message; }
 double loop_step_time(Loop *loop, int i) { return loop->comp[i].step_time; }
+
+/* Time each FMU's doSteps from now on (on: 1) or not (0, the default): 60 ns a step. */
+void loop_time_steps(Loop *loop, int on)
+{
+    for (int i = 0; i < loop->n; i++)
+        loop->comp[i].timed = on;
+}
 double loop_clock(void) { return now(); }
 
 /* Rows (n x m, row-major) as CSV lines, each value in the shortest form that reads back as
@@ -544,7 +555,7 @@ long loop_csv(const double *rows, long n, int m, char *buf, long size)
         return -1;
     for (long i = 0; i < n; i++)
         for (int j = 0; j < m; j++) {
-            if (size - used < 32) {
+            if (size - used < 48) {   /* shortest() writes up to 40 bytes, then the comma */
                 free(above);
                 return -1;
             }
@@ -562,5 +573,5 @@ long loop_csv(const double *rows, long n, int m, char *buf, long size)
     return used;
 }
 
-/* One double as shortest() writes it (for the tests): the length. */
+/* One double as shortest() writes it (for the tests; out: 40 bytes): the length. */
 int loop_shortest(double x, char *out) { return shortest(x, out); }

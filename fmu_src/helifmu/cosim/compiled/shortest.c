@@ -1,173 +1,108 @@
 /*
  * The shortest decimal form of a double that reads back as the same double, as Python's repr
- * writes it ("0.1", "1e-05", "1.7976931348623157e+308", "5e-324", "-0.0", "nan", "inf"):
- * Ulf Adams' Ryu (PLDI 2018), an exact method with 128-bit products. The two tables of
- * 125-bit powers of 5 (ryu_tables.h) are computed exactly by helifmu.cosim.compiled (Python integers)
- * when the library is compiled.
+ * writes it ("0.1", "1e-05", "1.7976931348623157e+308", "5e-324", "-0.0", "nan", "inf"), by
+ * Raffaello Giulietti's Schubfach method ("The Schubfach way to render doubles", 2020): an
+ * exact method, three 64 x 128-bit products and no loop. The table of 128-bit upper
+ * approximations of the powers of ten and the three logarithms' multipliers
+ * (shortest_tables.h) are computed exactly by helifmu.cosim.compiled (Python integers) when
+ * the library is compiled.
+ *
+ * With v = c 2^q (c the 53-bit significand), the doubles that round to v fill an interval R
+ * of width 2^q (3/4 of it below a power of two), closed when c is even. For k with
+ * 10^k <= width < 10^(k+1), R holds at least one multiple of 10^k and at most one of
+ * 10^(k+1): the shortest form is that one of 10^(k+1) (its trailing zeros dropped) if R
+ * holds it, else the multiple of 10^k nearest to v (a tie to the even one). Everything is
+ * decided on 4 v 10^-k and R's bounds times 4 10^-k, each computed to the integer below with
+ * the "round to odd" bit (set when inexact), which the comparisons with whole multiples of 4
+ * need, and which the method proves exact enough for every double.
  */
 #include <stdint.h>
 
-#include "ryu_tables.h"   /* RYU_POW5_INV_SPLIT[342][2], RYU_POW5_SPLIT[326][2]: {low, high} 64 bits */
+#include "shortest_tables.h"   /* SHORTEST_G[617][2] ({high, low} 64 bits of g(k)), SHORTEST_K_MIN, the logs */
 
-#define RYU_POW5_INV_BITCOUNT 125
-#define RYU_POW5_BITCOUNT 125
+typedef unsigned __int128 shortest_u128;
 
-typedef unsigned __int128 ryu_u128;
-
-static inline uint32_t ryu_pow5bits(int32_t e) { return (uint32_t)(((e * 1217359) >> 19) + 1); }
-static inline uint32_t ryu_log10_pow2(int32_t e) { return (uint32_t)((e * 78913) >> 18); }
-static inline uint32_t ryu_log10_pow5(int32_t e) { return (uint32_t)((e * 732923) >> 20); }
-
-static inline uint32_t ryu_pow5_factor(uint64_t v)
+/* floor(g x / 2^128), its lowest bit set if bits 64..127 of the product are not all zero
+   (the lowest 64 hold only g's excess over 10^-k: below what the method needs to see). */
+static inline uint64_t shortest_rop(const uint64_t *g, uint64_t x)
 {
-    uint32_t count = 0;
-    while (v > 0 && v % 5 == 0) {
-        v /= 5;
-        count++;
-    }
-    return count;
+    const shortest_u128 low = (shortest_u128)g[1] * x;
+    const shortest_u128 mid = (shortest_u128)g[0] * x + (low >> 64);
+    return (uint64_t)(mid >> 64) | ((uint64_t)mid != 0);
 }
 
-static inline int ryu_multiple_of_pow5(uint64_t v, uint32_t p) { return ryu_pow5_factor(v) >= p; }
-static inline int ryu_multiple_of_pow2(uint64_t v, uint32_t p) { return p < 64 && (v & ((1ull << p) - 1)) == 0; }
-
-static inline uint64_t ryu_mul_shift(uint64_t m, const uint64_t *mul, int32_t j)
+/* The shortest digits of the finite positive double c 2^q (*even*: c is even): value =
+   *digits x 10^*exp10, *digits below 10^17 (trailing zeros possible). floor() of a negative
+   product by a right shift of a signed int: arithmetic in gcc and clang. */
+static inline void shortest_digits(uint64_t c, int32_t q, int lower_closer, uint64_t *digits, int32_t *exp10)
 {
-    ryu_u128 b0 = (ryu_u128)m * mul[0];
-    ryu_u128 b2 = (ryu_u128)m * mul[1];
-    return (uint64_t)(((b0 >> 64) + b2) >> (j - 64));
-}
-
-/* One digit removed from vr, vp and vm (the bounds' digits are known to differ, or vm's is a
-   zero), noting whether those removed before from vr were all zeros and which was the last. */
-static inline void ryu_remove_digit(uint64_t *vr, uint64_t *vp, uint64_t *vm, int *vr_trailing_zeros,
-                                    uint8_t *last_removed, int32_t *removed)
-{
-    *vr_trailing_zeros &= *last_removed == 0;
-    *last_removed = (uint8_t)(*vr % 10);
-    *vr /= 10;
-    *vp /= 10;
-    *vm /= 10;
-    ++*removed;
-}
-
-/* The shortest digits of a finite positive double's bits: value = *digits x 10^*exponent. */
-static void ryu_d2d(uint64_t mantissa, uint32_t exponent, uint64_t *digits, int32_t *exp10)
-{
-    int32_t e2;
-    uint64_t m2;
-    if (exponent == 0) {
-        e2 = 1 - 1023 - 52 - 2;
-        m2 = mantissa;
+    const uint64_t out = c & 1;   /* an odd c: R's bounds themselves do not round to v */
+    const uint64_t cb = c << 2, cbr = cb + 2;
+    uint64_t cbl;
+    int32_t k;
+    if (lower_closer) {
+        cbl = cb - 1;
+        k = (q * SHORTEST_LOG10_2 - SHORTEST_LOG10_4_3) >> SHORTEST_SHIFT;   /* floor(log10(3/4 2^q)) */
     } else {
-        e2 = (int32_t)exponent - 1023 - 52 - 2;
-        m2 = (1ull << 52) | mantissa;
+        cbl = cb - 2;
+        k = (q * SHORTEST_LOG10_2) >> SHORTEST_SHIFT;                        /* floor(log10(2^q)) */
     }
-    const int even = (m2 & 1) == 0, accept_bounds = even;
-    const uint64_t mv = 4 * m2;
-    const uint32_t mm_shift = mantissa != 0 || exponent <= 1;
-    uint64_t vr, vp, vm;
-    int32_t e10;
-    int vm_trailing_zeros = 0, vr_trailing_zeros = 0;
-    if (e2 >= 0) {
-        const uint32_t q = ryu_log10_pow2(e2) - (e2 > 3);
-        e10 = (int32_t)q;
-        const int32_t k = RYU_POW5_INV_BITCOUNT + (int32_t)ryu_pow5bits((int32_t)q) - 1;
-        const int32_t i = -e2 + (int32_t)q + k;
-        vr = ryu_mul_shift(4 * m2, RYU_POW5_INV_SPLIT[q], i);
-        vp = ryu_mul_shift(4 * m2 + 2, RYU_POW5_INV_SPLIT[q], i);
-        vm = ryu_mul_shift(4 * m2 - 1 - mm_shift, RYU_POW5_INV_SPLIT[q], i);
-        if (q <= 21) {
-            if (mv % 5 == 0)
-                vr_trailing_zeros = ryu_multiple_of_pow5(mv, q);
-            else if (accept_bounds)
-                vm_trailing_zeros = ryu_multiple_of_pow5(mv - 1 - mm_shift, q);
-            else
-                vp -= ryu_multiple_of_pow5(mv + 2, q);
-        }
-    } else {
-        const uint32_t q = ryu_log10_pow5(-e2) - (-e2 > 1);
-        e10 = (int32_t)q + e2;
-        const int32_t i = -e2 - (int32_t)q;
-        const int32_t k = (int32_t)ryu_pow5bits(i) - RYU_POW5_BITCOUNT;
-        const int32_t j = (int32_t)q - k;
-        vr = ryu_mul_shift(4 * m2, RYU_POW5_SPLIT[i], j);
-        vp = ryu_mul_shift(4 * m2 + 2, RYU_POW5_SPLIT[i], j);
-        vm = ryu_mul_shift(4 * m2 - 1 - mm_shift, RYU_POW5_SPLIT[i], j);
-        if (q <= 1) {
-            vr_trailing_zeros = 1;
-            if (accept_bounds)
-                vm_trailing_zeros = mm_shift == 1;
-            else
-                --vp;
-        } else if (q < 63) {
-            vr_trailing_zeros = ryu_multiple_of_pow2(mv, q);
+    const int h = q + ((-k * SHORTEST_LOG2_10) >> SHORTEST_SHIFT) + 1;      /* 1..4 */
+    const uint64_t *g = SHORTEST_G[k - SHORTEST_K_MIN];
+    const uint64_t vb = shortest_rop(g, cb << h), vbl = shortest_rop(g, cbl << h), vbr = shortest_rop(g, cbr << h);
+    const uint64_t s = vb >> 2;   /* floor(v 10^-k) */
+    *exp10 = k;
+    if (s >= 10) {   /* the multiples of 10^(k+1) either side of v */
+        const uint64_t sp = s / 10 * 10, tp = sp + 10;
+        const int sp_in = vbl + out <= sp << 2, tp_in = (tp << 2) + out <= vbr;
+        if (sp_in != tp_in) {
+            *digits = sp_in ? sp : tp;
+            return;
         }
     }
-    int32_t removed = 0;
-    uint8_t last_removed = 0;
-    uint64_t output;
-    if (vm_trailing_zeros || vr_trailing_zeros) {
-        for (;;) {
-            const uint64_t vp10 = vp / 10, vm10 = vm / 10;
-            if (vp10 <= vm10)
-                break;
-            vm_trailing_zeros &= vm % 10 == 0;
-            ryu_remove_digit(&vr, &vp, &vm, &vr_trailing_zeros, &last_removed, &removed);
-        }
-        if (vm_trailing_zeros)
-            while (vm % 10 == 0)
-                ryu_remove_digit(&vr, &vp, &vm, &vr_trailing_zeros, &last_removed, &removed);
-        if (vr_trailing_zeros && last_removed == 5 && vr % 2 == 0)
-            last_removed = 4;   /* exactly halfway: round to even */
-        output = vr + ((vr == vm && (!accept_bounds || !vm_trailing_zeros)) || last_removed >= 5);
-    } else {
-        int round_up = 0;
-        const uint64_t vp100 = vp / 100, vm100 = vm / 100;
-        if (vp100 > vm100) {   /* two digits at once, the common case (as Ryu's d2s.c) */
-            const uint64_t vr100 = vr / 100;
-            round_up = (uint32_t)(vr - 100 * vr100) >= 50;
-            vr = vr100;
-            vp = vp100;
-            vm = vm100;
-            removed += 2;
-        }
-        for (;;) {
-            const uint64_t vp10 = vp / 10, vm10 = vm / 10;
-            if (vp10 <= vm10)
-                break;
-            const uint64_t vr10 = vr / 10;
-            const uint32_t vr_mod = (uint32_t)(vr % 10);
-            round_up = vr_mod >= 5;
-            vr = vr10;
-            vp = vp10;
-            vm = vm10;
-            ++removed;
-        }
-        output = vr + (vr == vm || round_up);
+    const uint64_t t = s + 1;
+    const int s_in = vbl + out <= s << 2, t_in = (t << 2) + out <= vbr;
+    if (s_in != t_in) {
+        *digits = s_in ? s : t;
+        return;
     }
-    *digits = output;
-    *exp10 = e10 + removed;
+    /* both: the nearer to v (vb against 4 s + 2, exact when even), a tie to the even one */
+    *digits = vb < 4 * s + 2 || (vb == 4 * s + 2 && (s & 1) == 0) ? s : t;
 }
 
-/* x as Python's repr writes it, into out (at least 25 bytes); the length. */
+static const char SHORTEST_PAIRS[] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
+/* x < 10^8 as 8 digits (leading zeros) at p. */
+static inline void shortest_eight(uint32_t x, char *p)
+{
+    const uint32_t a = x / 10000, b = x % 10000;
+    memcpy(p, SHORTEST_PAIRS + 2 * (a / 100), 2);
+    memcpy(p + 2, SHORTEST_PAIRS + 2 * (a % 100), 2);
+    memcpy(p + 4, SHORTEST_PAIRS + 2 * (b / 100), 2);
+    memcpy(p + 6, SHORTEST_PAIRS + 2 * (b % 100), 2);
+}
+
+/* x as Python's repr writes it, into out, which must have 40 bytes (what lies past the
+   length returned is scratch); the length. */
 static int shortest(double x, char *out)
 {
     uint64_t bits;
     memcpy(&bits, &x, sizeof bits);
-    const int sign = (int)(bits >> 63);
     const uint64_t mantissa = bits & ((1ull << 52) - 1);
     const uint32_t exponent = (uint32_t)((bits >> 52) & 0x7ff);
     char *p = out;
     if (exponent == 0x7ff) {
         if (mantissa)
             return (int)(memcpy(out, "nan", 3), 3);
-        if (sign)
+        if (bits >> 63)
             *p++ = '-';
         memcpy(p, "inf", 3);
         return (int)(p - out) + 3;
     }
-    if (sign)
+    if (bits >> 63)
         *p++ = '-';
     if (exponent == 0 && mantissa == 0) {
         memcpy(p, "0.0", 3);
@@ -175,74 +110,52 @@ static int shortest(double x, char *out)
     }
     uint64_t digits;
     int32_t e10;
-    ryu_d2d(mantissa, exponent, &digits, &e10);
-    static const char pairs[] =
-        "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
-        "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
-        "8081828384858687888990919293949596979899";
-    char d[24];
-    int n = 0;
-    uint32_t v;
-    if (digits >> 32) {   /* 10 to 17 digits: the last 8, then the rest, in 32-bit arithmetic */
-        const uint64_t q = digits / 100000000;
-        const uint32_t low = (uint32_t)(digits - 100000000 * q);
-        const uint32_t c = low % 10000, b = low / 10000;   /* two halves of 4 digits, independent */
-        const uint32_t c0 = c % 100, c1 = c / 100, b0 = b % 100, b1 = b / 100;
-        d[0] = pairs[2 * c0 + 1];
-        d[1] = pairs[2 * c0];
-        d[2] = pairs[2 * c1 + 1];
-        d[3] = pairs[2 * c1];
-        d[4] = pairs[2 * b0 + 1];
-        d[5] = pairs[2 * b0];
-        d[6] = pairs[2 * b1 + 1];
-        d[7] = pairs[2 * b1];
-        n = 8;
-        v = (uint32_t)q;
-    } else {
-        v = (uint32_t)digits;
-    }
-    while (v >= 100) {   /* two digits at a time, reversed */
-        const uint32_t r = v % 100;
-        v /= 100;
-        d[n++] = pairs[2 * r + 1];
-        d[n++] = pairs[2 * r];
-    }
-    if (v >= 10) {
-        d[n++] = pairs[2 * v + 1];
-        d[n++] = pairs[2 * v];
-    } else {
-        d[n++] = (char)('0' + v);
-    }
-    const int decpt = e10 + n;   /* value = 0.d1d2...dn x 10^decpt */
+    if (exponent)
+        shortest_digits(mantissa | (1ull << 52), (int32_t)exponent - 1075, mantissa == 0 && exponent > 1, &digits,
+                        &e10);
+    else
+        shortest_digits(mantissa, -1074, 0, &digits, &e10);
+    /* the 17 digits of digits (< 10^17) with leading zeros, then the significant ones d[a..b) */
+    char d[40];
+    const uint64_t high = digits / 100000000;
+    const uint32_t top = (uint32_t)(high / 100000000);
+    d[0] = (char)('0' + top);
+    shortest_eight((uint32_t)(high - 100000000ull * top), d + 1);
+    shortest_eight((uint32_t)(digits - 100000000ull * high), d + 9);
+    memset(d + 17, '0', 23);   /* read, never shown, by the copies of 16 bytes below */
+    int a = 0, b = 17;
+    while (d[a] == '0')
+        a++;
+    while (d[b - 1] == '0')
+        b--;
+    const int n = b - a, decpt = e10 + 17 - a;   /* value = 0.d[a]...d[b-1] x 10^decpt */
+    const char *s = d + a;
     if (decpt > -4 && decpt <= 16) {   /* as repr: fixed notation from 1e-4 to below 1e16 */
-        if (decpt <= 0) {
-            *p++ = '0';
-            *p++ = '.';
-            for (int i = 0; i < -decpt; i++)
-                *p++ = '0';
-            for (int i = n - 1; i >= 0; i--)
-                *p++ = d[i];
-        } else if (decpt >= n) {
-            for (int i = n - 1; i >= 0; i--)
-                *p++ = d[i];
-            for (int i = n; i < decpt; i++)
-                *p++ = '0';
-            *p++ = '.';
-            *p++ = '0';
-        } else {
-            for (int i = n - 1; i >= 0; i--) {
-                *p++ = d[i];
-                if (n - i == decpt)
-                    *p++ = '.';
-            }
+        if (decpt <= 0) {   /* 0.000ddd */
+            memcpy(p, "0.000", 5);
+            p += 2 - decpt;
+            memcpy(p, s, 16);
+            memcpy(p + 16, s + 16, 1);
+            return (int)(p + n - out);
         }
-        return (int)(p - out);
+        if (decpt >= n) {   /* ddd000.0 */
+            memcpy(p, s, 16);
+            memcpy(p + 16, s + 16, 1);
+            memcpy(p + n, "0000000000000000", 16);
+            p += decpt;
+            memcpy(p, ".0", 2);
+            return (int)(p + 2 - out);
+        }
+        memcpy(p, s, 16);   /* ddd.ddd */
+        p[decpt] = '.';
+        memcpy(p + decpt + 1, s + decpt, 16);
+        return (int)(p + n + 1 - out);
     }
-    *p++ = d[n - 1];
+    *p++ = s[0];   /* d.ddde+XX */
     if (n > 1) {
-        *p++ = '.';
-        for (int i = n - 2; i >= 0; i--)
-            *p++ = d[i];
+        *p = '.';
+        memcpy(p + 1, s + 1, 16);
+        p += n;
     }
     int e = decpt - 1;
     *p++ = 'e';
@@ -252,11 +165,7 @@ static int shortest(double x, char *out)
     if (e >= 100) {
         *p++ = (char)('0' + e / 100);
         e %= 100;
-        *p++ = (char)('0' + e / 10);
-        *p++ = (char)('0' + e % 10);
-    } else {
-        *p++ = (char)('0' + e / 10);
-        *p++ = (char)('0' + e % 10);
     }
-    return (int)(p - out);
+    memcpy(p, SHORTEST_PAIRS + 2 * e, 2);
+    return (int)(p + 2 - out);
 }
