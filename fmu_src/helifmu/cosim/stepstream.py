@@ -61,26 +61,31 @@ class _Window:
         else:
             uw = y
         self.last = float(uw[-1])
-        err = uw[:, None] - self.aims[None, :]
+        # one row per equivalent, the samples along it: the reductions run over contiguous memory
+        err = uw[None, :] - self.aims[:, None]
         if np.isnan(self.rise90).any():   # not yet risen for every equivalent
-            with np.errstate(divide="ignore", invalid="ignore"):
-                progress = np.where(self.steps != 0, (uw[:, None] - self.base) / self.steps, 1.0)
+            moved = (uw - self.base)[None, :]
+            if self.steps.all():
+                progress = moved / self.steps[:, None]
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    progress = np.where(self.steps[:, None] != 0, moved / self.steps[:, None], 1.0)
             for level, first in ((0.1, self.rise10), (0.9, self.rise90)):
                 crossed = progress >= level
-                todo = np.isnan(first) & crossed.any(axis=0)
+                todo = np.isnan(first) & crossed.any(axis=1)
                 if todo.any():
-                    first[todo] = t[np.argmax(crossed[:, todo], axis=0)]
+                    first[todo] = t[np.argmax(crossed[todo], axis=1)]
         outside = np.abs(err) >= self.band
         n = len(t)
-        any_out = outside.any(axis=0)
-        last_out = n - 1 - np.argmax(outside[::-1], axis=0)
+        any_out = outside.any(axis=1)
+        last_out = n - 1 - np.argmax(outside[:, ::-1], axis=1)
         ends_out = any_out & (last_out == n - 1)
         settled_inside = any_out & ~ends_out
         self.settle[settled_inside] = t[np.minimum(last_out[settled_inside] + 1, n - 1)]
         clear = ~any_out & self.pending   # outside at the end of the last chunk, inside all of this one
         self.settle[clear] = t[0]
         self.pending = ends_out
-        self.beyond = np.maximum(self.beyond, np.max(err * self.sign, axis=0))
+        self.beyond = np.maximum(self.beyond, np.max(err * self.sign[:, None], axis=1))
 
     def result(self) -> dict:
         j = 0
