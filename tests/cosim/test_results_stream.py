@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helifmu.cosim import sinks
+from helifmu.cosim import compiled, sinks, stepstream
 from helifmu.cosim.master import Master
 from helifmu.report.metrics import step_metrics
 from helifmu.cosim.sinks import CsvSink, MatSink, ParquetSink
@@ -60,6 +60,39 @@ def test_streamed_metrics_equal_the_batch_ones_in_any_chunks(seed):
                 assert a[k] == pytest.approx(b[k], rel=1e-12, abs=1e-12), (k, a, b)
             else:
                 assert a[k] == b[k], (k, a, b)
+
+
+def _streamed(t, values, chunks, use_c, monkeypatch):
+    monkeypatch.setattr(stepstream, "USE_C", use_c)
+    names = list(values)
+    rows = np.column_stack([values[n] for n in names])
+    stream = StepStream(names)
+    assert (stream.kernel is not None) == use_c
+    for i, j in zip(chunks[:-1], chunks[1:]):
+        stream.add(t[i:j], rows[i:j])
+    return stream.metrics()
+
+
+@pytest.mark.skipif(not compiled.available(), reason="the compiled loop cannot be built here")
+@pytest.mark.parametrize("seed", range(8))
+def test_the_c_window_gives_numpys_numbers_bit_for_bit(seed, monkeypatch, built):
+    """Synthetic steps (the yaw wrapped, some turning more than four times, a NaN in a
+    response, a target met exactly) and the native loop's 60 s, in random chunks: the same
+    text of every number through the C version of a window's samples and through numpy."""
+    rng = np.random.default_rng(seed)
+    if seed < 7:
+        t, values = _synthetic(rng)
+        values["Helicopter.q6"] = (values["Helicopter.q6"] + (0.02 * seed) * np.arange(len(t))  # drifting turns
+                                   + math.pi) % (2 * math.pi) - math.pi
+        if seed % 2:
+            values["Helicopter.q1"][rng.integers(100, len(t))] = math.nan
+        values["Helicopter.q3"][-50:] = values["References.q3_ref"][-1]   # exactly on the target
+    else:
+        run = Master(built["native/HelicopterLoop.ssp"]).run(60.0)
+        t, values = run.time, run.values
+    cuts = np.unique(np.concatenate([[0, len(t)], rng.integers(1, len(t), size=12)]))
+    want = _streamed(t, values, cuts, False, monkeypatch)
+    assert repr(_streamed(t, values, cuts, True, monkeypatch)) == repr(want) and len(want) >= 8
 
 
 def test_loop_metrics_come_from_every_step_whatever_the_interval(built, tmp_path, monkeypatch):

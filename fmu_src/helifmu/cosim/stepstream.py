@@ -9,7 +9,9 @@ running quantities. The yaw's target is the equivalent of the reference nearest 
 yaw is at the window's end, which is known only then: the quantities are kept for the nine
 equivalents around the yaw at the window's start (four turns either way) and the one that
 applies is chosen at the end; a window in which the yaw turned more than four times is
-reported as neither risen nor settled.
+reported as neither risen nor settled. The samples of a window go through the compiled loop's
+C version of :meth:`_Window.add` where it runs (``loop_window_add``: the same operations, the
+same numbers bit for bit, a tenth of the time), else through numpy.
 """
 from __future__ import annotations
 
@@ -20,6 +22,14 @@ import numpy as np
 from ..report.metrics import TRACKED
 
 TURNS = 4   # the yaw's equivalents kept either side of where a window starts
+USE_C = True   # the C version of _Window.add where the compiled loop runs (False: numpy's, for the tests)
+
+
+def _kernel():
+    """The compiled loop's ``loop_window_add``, or None (numpy then)."""
+    from . import compiled
+
+    return compiled.library().loop_window_add if USE_C and compiled.available() else None
 
 
 def _wrap(x):
@@ -29,8 +39,8 @@ def _wrap(x):
 class _Window:
     """One reference step of one state, from its change (global index *i0*, time *t0*)."""
 
-    def __init__(self, state, unit, band, t0, start, target, y_before, column):
-        self.column = column
+    def __init__(self, state, unit, band, t0, start, target, y_before, column, kernel=None):
+        self.column, self.kernel = column, kernel
         self.state, self.unit, self.band, self.t0 = state, unit, band, t0
         self.start, self.target = start, target
         yaw = unit == "rad"
@@ -42,19 +52,32 @@ class _Window:
             self.aims = target + 2 * math.pi * self.m
         else:
             self.base, self.m, self.aims = start, np.zeros(1, int), np.array([target], float)
-        self.steps = self.aims - self.base
-        self.sign = np.sign(self.steps)
         c = len(self.aims)
-        self.rise10 = np.full(c, np.nan)
-        self.rise90 = np.full(c, np.nan)
-        self.settle = np.full(c, t0)          # the time of the sample after the last one outside
+        # one block, as the C version takes it: aims, steps, signs, rise10, rise90, settle, beyond, state
+        block = self.block = np.empty(7 * c + 3)
+        block[:c] = self.aims
+        block[c:2 * c] = self.aims - self.base
+        block[2 * c:3 * c] = np.sign(block[c:2 * c])
+        block[3 * c:5 * c] = np.nan
+        block[5 * c:6 * c] = t0               # settle: the time of the sample after the last one outside
+        block[6 * c:] = 0.0
+        block[7 * c:] = y_before              # the C version's last raw, unwrapped and latest sample
+        self.aims, self.steps, self.sign, self.rise10, self.rise90, self.settle, self.beyond = \
+            (block[i * c:(i + 1) * c] for i in range(7))
         self.pending = np.zeros(c, bool)      # the last sample seen was outside
-        self.beyond = np.zeros(c)
         self.prev_raw = self.prev_uw = y_before
         self.last = y_before
+        if kernel is not None:
+            self.pointers = (block.ctypes.data, self.pending.ctypes.data)
 
     def add(self, t, y):
         """Samples *y* at times *t* (inside this window)."""
+        if self.kernel is not None and y.dtype == np.float64 and t.flags.c_contiguous and y.strides[0] % 8 == 0:
+            uw = np.empty(len(t))   # updates the block and pending in place
+            self.kernel(len(self.aims), *self.pointers, self.base, self.band, self.yaw, t.ctypes.data, y.ctypes.data,
+                        y.strides[0] // 8, len(t), uw.ctypes.data)
+            self.prev_raw, self.prev_uw, self.last = self.block[-3:].tolist()
+            return
         if self.yaw:
             uw = np.unwrap(np.concatenate(([self.prev_raw], y)))[1:] + (self.prev_uw - self.prev_raw)
             self.prev_raw, self.prev_uw = float(y[-1]), float(uw[-1])
@@ -117,6 +140,7 @@ class StepStream:
         self.refs = [index[f"References.{r}"] for r, *_ in TRACKED if f"References.{r}" in index]
         self.open: dict[str, _Window] = {}
         self.done: list[dict] = []
+        self.kernel = _kernel() if self.tracked else None
         self.prev = None   # the last row seen
         self.n = 0
 
@@ -127,7 +151,7 @@ class StepStream:
         """Rows ``rows[i]`` (all outputs, in *names*' order) at ``times[i]``."""
         if not self.tracked:
             return
-        times = np.asarray(times, float)
+        times = np.ascontiguousarray(times, float)
         rows = np.asarray(rows, float).reshape(len(times), -1)
         if not len(times):
             return
@@ -152,7 +176,7 @@ class StepStream:
         for ref, col, state, unit, band in self.tracked:
             if before[ref] != now[ref]:
                 self.open[state] = _Window(state, unit, band, t, float(before[ref]), float(now[ref]),
-                                           float(before[col]), col)
+                                           float(before[col]), col, self.kernel)
 
     def metrics(self) -> list[dict]:
         """The numbers of every step so far (the open windows closed at the last row)."""

@@ -26,6 +26,7 @@ from ..engine import DEADLINE, Engine, EngineError
 
 SOURCE = Path(__file__).with_name("loop.c")
 SHORTEST = Path(__file__).with_name("shortest.c")   # included by loop.c
+WINDOW = Path(__file__).with_name("window.c")   # included by loop.c
 STEPTABLE = RUNTIME / "steptable.h"   # included by loop.c
 
 
@@ -88,6 +89,8 @@ _SIGNATURES = {
     "loop_clock": (c_double, []),
     "loop_csv": (c_long, [c_void_p, c_long, c_int, c_char_p, c_long]),
     "loop_shortest": (c_int, [c_double, c_char_p]),
+    "loop_window_add": (None, [c_int, c_void_p, c_void_p, c_double, c_double, c_int, c_void_p, c_void_p, c_long,
+                               c_long, c_void_p]),
 }
 
 
@@ -104,7 +107,7 @@ def build() -> Path:
     there yet; a :class:`BuildError` if it cannot be."""
     source = SOURCE.read_bytes()
     tables = shortest_tables()
-    tag = hashlib.sha256(source + SHORTEST.read_bytes() + STEPTABLE.read_bytes() + tables.encode() +
+    tag = hashlib.sha256(source + SHORTEST.read_bytes() + WINDOW.read_bytes() + STEPTABLE.read_bytes() + tables.encode() +
                          (FMI_HEADERS / "fmi2Functions.h").read_bytes() +
                          (FMI_HEADERS / "fmi3Functions.h").read_bytes()).hexdigest()[:16]
     path = _cache() / f"loop-{tag}.so"

@@ -22,6 +22,7 @@
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
 #include "shortest.c"   /* included, not compiled alone: the repr-style formatter */
+#include "window.c"     /* the step metrics' inner loop */
 #include "steptable.h"  /* helifmu/runtime: the references' lookup, as the References FMU plays them */
 
 #define MESSAGE 1024
