@@ -5,13 +5,16 @@ the native loops in ecospy's ``ecos simulate`` (C++, no Python). The results are
 memory; then the native loop again writing every output at every step to a file, CSV
 (shortest round-trip text, in C), Parquet and .mat, everything from opening the file to
 closing it counted (goal: at least 3000x real time in CSV and Parquet, the median). Each
-line gives the median and the spread (slowest–fastest run) of the real-time factor.
+line gives the median and the spread (slowest–fastest run) of the real-time factor; the file
+rows also the CPU time of the run (both threads: what one free core would take), and the
+load average is printed before and after (the machine may be shared).
 
     python benchmarks/bench_loop.py [--ssp models/HelicopterLoop.ssp] [--repeat 5]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import re
 import shutil
@@ -63,7 +66,8 @@ def main(argv=None) -> int:
     if not args.ssp.exists():
         ap.error(f"{args.ssp} not found: run python build_fmu.py first")
     print(f"60 s closed loop, 6000 steps of 0.01 s, median of {args.repeat}; "
-          f"{platform.machine()}, Python {platform.python_version()}\n")
+          f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; load average "
+          f"{os.getloadavg()[0]:.2f}\n")
     print("| FMUs | master, engine, ordering | wall time | per step | real-time factor | spread |")
     print("|---|---|---:|---:|---:|---:|")
     native = args.ssp.parent / "native" / args.ssp.name
@@ -85,22 +89,32 @@ def main(argv=None) -> int:
         walls = ecos_walls(ssp, args.repeat) if ssp.exists() else None
         if walls:
             print(row(kind, "ecos simulate, jacobi", walls))
-    factors = {}
+    factors, cpu_rows = {}, []
     if native.exists():   # every output at every step into a file
+        master = Master(native)
+        cpu = statistics.median(master.run(60.0).cpu_time for _ in range(args.repeat + 1))
+        cpu_rows.append(f"| (none: kept in memory) | {cpu * 1e3:.1f} ms | {60.0 / cpu:.0f}x |")
         with tempfile.TemporaryDirectory() as tmp:
             for label, sink in (("CSV", CsvSink), ("Parquet", ParquetSink), (".mat", MatSink)):
                 master = Master(native)
                 master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))   # warm (imports)
-                walls = [master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}")).wall_time
-                         for _ in range(args.repeat)]
+                runs = [master.run(60.0, sink=sink(Path(tmp) / f"r.{label.lower().strip('.')}"))
+                        for _ in range(args.repeat)]
+                walls = [r.wall_time for r in runs]
                 factors[label] = 60.0 / statistics.median(walls)
                 print(row(f"native C99, every output at every step to {label}", "helifmu-loop, compiled, gauss-seidel",
                           walls))
+                cpu = statistics.median(r.cpu_time for r in runs)
+                cpu_rows.append(f"| {label} | {cpu * 1e3:.1f} ms | {60.0 / cpu:.0f}x |")
+    if cpu_rows:
+        print("\n| every output at every step to | CPU time (both threads) | 60 s / CPU time |\n|---|---:|---:|")
+        print("\n".join(cpu_rows))
     print("\ngoals: at least 100x real time; the native loop, compiled, at least 3000x (20 ms)")
     if factors:
         met = all(factors[k] >= 3000 for k in ("CSV", "Parquet"))
         print(f"goal: every output at every step in CSV and Parquet at least 3000x real time: "
               f"{'met' if met else 'NOT met'} (CSV {factors['CSV']:.0f}x, Parquet {factors['Parquet']:.0f}x)")
+    print(f"load average {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -96,3 +96,4 @@ def test_the_doSteps_are_timed_only_when_asked(built, ssp, engine):
     assert list(spent) == ["Controller", "Helicopter", "References"]
     assert all(s > 0.0 for s in spent.values()) and sum(spent.values()) < timed.wall_time
     assert spent["Helicopter"] > spent["References"]   # an integrator against a table's lookup
+    assert timed.cpu_time > 0.0

@@ -57,6 +57,7 @@ class Result:
     steps: list | None = None   # the step metrics from every step (streamed; None when time and values
     #                             hold every step: helifmu.report.metrics.step_metrics of them)
     n_steps: int = 0   # the communication steps done
+    cpu_time: float = 0.0   # the process's CPU time (every thread, the writing too) over wall_time
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -186,7 +187,7 @@ class Master:
         return name
 
     def _simulate(self, name, start, h, n_steps, progress, sink, every, real_time, timed):
-        t_wall = _time.perf_counter()
+        t_wall, t_cpu = _time.perf_counter(), _time.process_time()
         system = self.system
         gauss_seidel = self.ordering == "gauss-seidel"
         engine = open_engine(name, system, timed=timed)
@@ -222,7 +223,8 @@ class Master:
             time, values, steps_ = rec.close() if rec is not None else (np.zeros(0), {}, None)
         return Result(time, values, _time.perf_counter() - t_wall,
                       None if spent is None else {c.name: spent[i] for i, c in enumerate(system.components)}, stopped,
-                      pacer.report() if pacer else None, parameters, name, steps_, rec.done)
+                      pacer.report() if pacer else None, parameters, name, steps_, rec.done,
+                      _time.process_time() - t_cpu)
 
 
 def whole_steps(start: float, stop: float, h: float) -> int:
