@@ -107,8 +107,8 @@ class _Window:
         self.settle[settled_inside] = t[np.minimum(last_out[settled_inside] + 1, n - 1)]
         clear = ~any_out & self.pending   # outside at the end of the last chunk, inside all of this one
         self.settle[clear] = t[0]
-        self.pending = ends_out
-        self.beyond = np.maximum(self.beyond, np.max(err * self.sign[:, None], axis=1))
+        self.pending[:] = ends_out   # in place, as the C version keeps them
+        np.maximum(self.beyond, np.max(err * self.sign[:, None], axis=1), out=self.beyond)
 
     def result(self) -> dict:
         j = 0
