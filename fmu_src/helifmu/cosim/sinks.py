@@ -43,17 +43,20 @@ class Thinned:
         self.names, self.k, self.i, self.last = names, max(1, -(-n_rows // PLOT_POINTS)), 0, None
         self.kept, self.filled = [np.empty((-(-n_rows // self.k) + 1, len(names) + 1))], [0]
 
-    def thin_many(self, data):
-        chosen = data[(-self.i) % self.k::self.k]   # from the first of these rows that is a k-th
-        if len(chosen):
-            if self.filled[-1] + len(chosen) > len(self.kept[-1]):   # more rows than announced
-                self.kept.append(np.empty((max(len(chosen), len(self.kept[-1])), data.shape[1])))
+    def thin_many(self, times, rows):
+        """Rows (a row of *rows* at each of *times*)."""
+        pick = slice((-self.i) % self.k, None, self.k)   # from the first of these rows that is a k-th
+        n = len(times[pick])
+        if n:
+            if self.filled[-1] + n > len(self.kept[-1]):   # more rows than announced
+                self.kept.append(np.empty((max(n, len(self.kept[-1])), rows.shape[1] + 1)))
                 self.filled.append(0)
-            f = self.filled[-1]
-            self.kept[-1][f:f + len(chosen)] = chosen
-            self.filled[-1] = f + len(chosen)
-        self.i += len(data)
-        self.last = (self.i - 1, np.array(data[-1])) if len(data) else self.last
+            f, kept = self.filled[-1], self.kept[-1]
+            kept[f:f + n, 0] = times[pick]
+            kept[f:f + n, 1:] = rows[pick]
+            self.filled[-1] = f + n
+        self.i += len(times)
+        self.last = (self.i - 1, np.concatenate([times[-1:], rows[-1]])) if len(times) else self.last
 
     def write(self, t, row):
         self.write_many(np.array([t]), np.asarray(row, float)[None, :])
@@ -95,7 +98,7 @@ class CsvSink(Thinned):
             self.f.write(self.formatter.format(data))
         else:
             self.f.write("".join(",".join(map(repr, r)) + "\n" for r in data.tolist()).encode())
-        self.thin_many(data)
+        self.thin_many(data[:, 0], data[:, 1:])
 
     def close(self):
         self.f.close()
@@ -124,7 +127,7 @@ class MatSink(Thinned):
         self.f.write(block.T.tobytes())   # column-major: column j of the block is contiguous
         self.blocks.append((self.offset, len(data)))
         self.offset += data.nbytes
-        self.thin_many(data)
+        self.thin_many(data[:, 0], data[:, 1:])
 
     def close(self):
         from .matfile import write_columns
@@ -166,7 +169,8 @@ class ParquetSink(Thinned):
         # two thirds of the writing time
         self.writer = pq.ParquetWriter(str(self.path), self.schema, compression="snappy", use_dictionary=False,
                                        write_statistics=False)
-        self.columns, self.n_pending = np.empty((len(names) + 1, 0)), 0
+        # the rows of the first row group, or of all if fewer: no growing for a short run
+        self.columns, self.n_pending = np.empty((len(names) + 1, max(1, min(n_rows, 2 * self.GROUP_ROWS)))), 0
 
     def write_many(self, times, rows, block_end: bool = True):
         """Rows at *times*; *block_end*: they end a block (a row group may end after them)."""
@@ -176,10 +180,11 @@ class ParquetSink(Thinned):
             grown = np.empty((self.columns.shape[0], max(p + n, 2 * self.columns.shape[1], 1024)))
             grown[:, :p] = self.columns[:, :p]
             self.columns = grown
+        rows = np.asarray(rows, float).reshape(n, -1)
         self.columns[0, p:p + n] = times
-        self.columns[1:, p:p + n] = np.asarray(rows, float).reshape(n, -1).T
+        self.columns[1:, p:p + n] = rows.T
         self.n_pending = p + n
-        self.thin_many(self.columns[:, p:p + n].T)
+        self.thin_many(times, rows)
         if block_end and self.n_pending >= self.GROUP_ROWS:
             self._flush()
 
