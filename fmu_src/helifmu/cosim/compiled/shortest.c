@@ -7,14 +7,16 @@
  * (shortest_tables.h) are computed exactly by helifmu.cosim.compiled (Python integers) when
  * the library is compiled.
  *
- * With v = c 2^q (c the 53-bit significand), the doubles that round to v fill an interval R
- * of width 2^q (3/4 of it below a power of two), closed when c is even. For k with
+ * With v = c 2^q (c the 53-bit significand), the reals that round to v fill an interval R
+ * of width 2^q (3/4 of that at a power of two, whose lower neighbour is nearer), closed when
+ * c is even. For k with
  * 10^k <= width < 10^(k+1), R holds at least one multiple of 10^k and at most one of
  * 10^(k+1): the shortest form is that one of 10^(k+1) (its trailing zeros dropped) if R
  * holds it, else the multiple of 10^k nearest to v (a tie to the even one). Everything is
  * decided on 4 v 10^-k and R's bounds times 4 10^-k, each computed to the integer below with
  * the "round to odd" bit (set when inexact), which the comparisons with whole multiples of 4
- * need, and which the method proves exact enough for every double.
+ * need; the paper proves such products exact enough for every double with 126 bits of
+ * 10^-k (these have 128), and tests/cosim/test_shortest.py checks them against repr.
  */
 #include <stdint.h>
 
