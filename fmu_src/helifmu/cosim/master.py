@@ -49,7 +49,7 @@ class Result:
     time: np.ndarray
     values: dict[str, np.ndarray]
     wall_time: float
-    step_times: dict[str, float] | None = None   # wall time in each component's doStep
+    step_times: dict[str, float] | None = None   # wall time in each component's doStep (if asked)
     stopped: str | None = None   # why the run ended before the stop time (an FMU refused a step)
     timing: dict | None = None   # with real_time: the task execution time per step, the overruns
     parameters: dict | None = None   # every component's parameters after initialization
@@ -57,6 +57,7 @@ class Result:
     steps: list | None = None   # the step metrics from every step (streamed; None when time and values
     #                             hold every step: helifmu.report.metrics.step_metrics of them)
     n_steps: int = 0   # the communication steps done
+    cpu_time: float = 0.0   # the process's CPU time (every thread, the writing too) over wall_time
 
     def __getitem__(self, name):
         return self.time if name == "time" else self.values[name]
@@ -125,7 +126,7 @@ class Master:
         self.fallback: str | None = None
 
     def run(self, stop_time: float | None = None, progress: bool = False, sink=None,
-            output_interval: float | None = None, real_time: bool = False) -> Result:
+            output_interval: float | None = None, real_time: bool = False, step_times: bool = False) -> Result:
         """Simulate from the system's start time to *stop_time* (default: the SSD's).
 
         Parameters
@@ -140,6 +141,9 @@ class Master:
             Pace each communication step to the wall clock (a step from t ends no earlier than
             t + h after the start); the Result's ``timing`` then holds the task execution time
             per step (mean, 99th percentile, max) and the overruns.
+        step_times : bool
+            Time each component's doSteps (two clock reads a step, about 1 ms in a 60 s run of
+            the native loop): the Result's ``step_times`` (else None).
 
         Returns
         -------
@@ -172,7 +176,7 @@ class Master:
                 if self.references is not None:
                     self.system.play(self.references)
                 engine = self.engine_to_run(real_time)
-                return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time)
+                return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time, step_times)
             finally:
                 shutil.rmtree(work, ignore_errors=True)
 
@@ -182,12 +186,12 @@ class Master:
         name, self.fallback = choose(self.engine, bool(self.model_exchange), real_time)
         return name
 
-    def _simulate(self, name, start, h, n_steps, progress, sink, every, real_time):
-        t_wall = _time.perf_counter()
+    def _simulate(self, name, start, h, n_steps, progress, sink, every, real_time, timed):
+        t_wall, t_cpu = _time.perf_counter(), _time.process_time()
         system = self.system
         gauss_seidel = self.ordering == "gauss-seidel"
         try:
-            engine = open_engine(name, system)
+            engine = open_engine(name, system, timed=timed)
         except EngineError as e:   # an FMU refused to be instantiated
             raise failure(system, e) from None
         stopped, parameters, initialized, rec, bar, pacer = None, {}, False, None, None, None
@@ -221,8 +225,9 @@ class Master:
             engine.free()
             time, values, steps_ = rec.close() if rec is not None else (np.zeros(0), {}, None)
         return Result(time, values, _time.perf_counter() - t_wall,
-                      {c.name: spent[i] for i, c in enumerate(system.components)}, stopped,
-                      pacer.report() if pacer else None, parameters, name, steps_, rec.done)
+                      None if spent is None else {c.name: spent[i] for i, c in enumerate(system.components)}, stopped,
+                      pacer.report() if pacer else None, parameters, name, steps_, rec.done,
+                      _time.process_time() - t_cpu)
 
 
 def whole_steps(start: float, stop: float, h: float) -> int:
