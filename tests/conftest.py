@@ -9,9 +9,14 @@ import pytest
 from fmpy import extract, read_model_description
 
 from helifmu.build.all import build_all
+from helifmu.export.fmu import export
 from helifmu.paths import FMI_HEADERS
 from tests.helpers import REPO
 from tests.helpers.instance import Instance
+
+
+#: The scripts of tests/export/slaves/ exported into ``built`` (``export/<ClassName>``).
+EXPORTED = ("oscillator",)
 
 
 class CHost:
@@ -42,10 +47,13 @@ def c_host(tmp_path_factory) -> CHost:
 def built(tmp_path_factory) -> dict[str, Path]:
     """Every FMU and SSP of the project, built from this checkout: an FMU by its path under
     models/ without ``.fmu`` (``native/Helicopter``, ``native/HelicopterLoop``), an SSP with
-    its ``.ssp`` (``native/HelicopterLoop.ssp``)."""
+    its ``.ssp`` (``native/HelicopterLoop.ssp``); and the test slaves of tests/export/slaves/
+    that the adversarial suites play too, exported with helifmu-export (``export/Oscillator``)."""
     out = tmp_path_factory.mktemp("models")
+    (out / "export").mkdir()
+    exported = [export(REPO / "tests" / "export" / "slaves" / f"{name}.py", out / "export") for name in EXPORTED]
     return {(f"{p.parent.name}/" if p.parent != out else "") + (p.name if p.suffix == ".ssp" else p.stem): p
-            for p in build_all(out, data={"references": REPO / "models" / "references.csv"})}
+            for p in [*build_all(out, data={"references": REPO / "models" / "references.csv"}), *exported]}
 
 
 @pytest.fixture(scope="session")

@@ -49,11 +49,13 @@ class Variable:
     name : str
         Exact name of the interface contract (this table; the README prints it).
     causality : str
-        ``parameter``, ``input`` or ``output``.
+        ``parameter``, ``input`` or ``output`` (an exported slave's also ``local`` and
+        ``calculatedParameter``).
     variability : str
-        ``fixed`` (parameters), ``tunable`` or ``continuous``.
+        ``fixed`` (parameters), ``tunable`` or ``continuous`` (a slave's also ``constant``
+        and ``discrete``).
     unit : str
-        A key of :data:`UNITS`.
+        A key of :data:`UNITS` ("" for a Real without a unit: an exported slave's).
     description : str
         Shown in modelDescription.xml and the documentation.
     start : float or None
@@ -76,8 +78,10 @@ class Variable:
         modelDescription.xml (FMI 2.0 section 2.2.7, FMI 3.0 section 2.4.4) and checked,
         with its other rules, when the parameter is set.
     type : str
-        ``Real`` (FMI 3.0 ``Float64``) or ``Boolean`` (kept as 0.0 and 1.0 by the runtime,
-        its start False or True; unit ``1``).
+        ``Real`` (FMI 3.0 ``Float64``), ``Boolean`` (kept as 0.0 and 1.0 by the runtime,
+        its start False or True; unit ``1``), ``Integer`` (kept as a double in the int32
+        range; unit ``1``) or ``String`` (kept by an exported pythonfmu slave; unit ``1``,
+        its start a str). Integer and String are FMI 2.0 only (``helifmu-export``).
     """
 
     name: str
@@ -96,9 +100,12 @@ class Variable:
     type: str = "Real"
 
     def __post_init__(self):
-        if self.type not in ("Real", "Boolean") or (self.type == "Boolean" and (self.unit != "1" or self.range)):
-            raise ValueError(f"{self.name}: a Real, or a Boolean of unit 1 without a range")
-        if self.unit not in UNITS:
+        if self.type not in ("Real", "Boolean", "Integer", "String") or (
+                self.type in ("Boolean", "String") and (self.unit != "1" or self.range)) or (
+                self.type == "Integer" and self.unit != "1"):
+            raise ValueError(f"{self.name}: a Real, an Integer of unit 1, or a Boolean or String of unit 1 without "
+                             "a range")
+        if self.unit not in UNITS and not (self.unit == "" and self.type == "Real"):   # "": no unit (a slave's)
             raise ValueError(f"{self.name}: unknown unit {self.unit!r}")
         if self.range and not (self.range[0] <= (self.start or 0.0) <= self.range[1]):
             raise ValueError(f"{self.name}: start {self.start!r} outside its range {self.range}")

@@ -20,6 +20,7 @@ LAYERS = (
     ("runtime",),        # C only: no Python module but its __init__
     ("ssp",),
     ("build",),
+    ("export",),         # helifmu-export: a pythonfmu slave as an FMU, on the build's machinery
     ("report",),         # the step metrics and the figure, which the co-simulation streams and draws
     ("cosim",),
     ("campaign",),

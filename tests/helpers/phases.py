@@ -9,6 +9,8 @@ from tests.helpers.raw_host import DISCARD, OK, WARNING, RawFMU
 FMUS = {v: [fmu_key(m, kind) for m, kind in every_fmu(v)] for v in (2, 3)}
 EVERY = [(v, key) for v in (2, 3) for key in FMUS[v]]
 HELICOPTERS = [k for k in FMUS[2] if k.endswith(("Helicopter", "HelicopterNE"))]
+#: An exported pythonfmu slave (helifmu-export), which the generic adversarial cases play too.
+EXPORTED = [(2, "export/Oscillator")]
 
 #: The FMI 3.0 Helicopter's refused step is StepMode to the standard (terminateSimulation =
 #: true asks the importer to end); the FMU refuses a further fmi3DoStep there (the same step

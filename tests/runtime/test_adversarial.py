@@ -17,7 +17,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi3 import fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3UnlockPreemptionCallback
 
-from tests.helpers.phases import EVERY, HELICOPTERS, ME_KIND, STEPPING, enter_initialization, initialized, into
+from tests.helpers.phases import EVERY, EXPORTED, HELICOPTERS, ME_KIND, STEPPING, enter_initialization, initialized, into
 from tests.helpers.raw_host import ERROR, OK, TERMINATED, Crashed, RawFMU, file_uri, isolated
 
 
@@ -85,7 +85,7 @@ def _not_provided(fmu_file, unzip_dir):
     return out, counts
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_what_is_not_provided_and_null_arguments_are_errors(built, unzipped, version, key):
     got, counts = isolated(_not_provided, built[key], unzipped[key])
     assert got == [(ERROR, True)] * (12 if version == 2 else 15)
@@ -114,7 +114,7 @@ def _value_references(fmu_file, unzip_dir):
     return got
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_value_references_out_of_range_are_refused(built, unzipped, version, key):
     """Out-of-range value references: Error, nothing written, the references in the
     message; FMI 3.0: time cannot be set, and is the FMU's time after a step."""
@@ -178,7 +178,7 @@ TOKEN = {2: ("{not-the-guid}", "is not the GUID of this FMU", "fmuGUID = NULL"),
              "instantiationToken = NULL")}
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_instantiate_with_any_location_token_or_interface(built, unzipped, version, key, tmp_path):
     """FMI 2.0: valid file URIs of RFC 8089 all work (percent-encoded UTF-8, '#', '%'
     included), the rest is refused with a message by a Python FMU (a native one reads
@@ -259,7 +259,7 @@ def _time_and_order(fmu_file, unzip_dir):
     return results
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_call_order_and_communication_points(built, unzipped, version, key):
     results = isolated(_time_and_order, built[key], unzipped[key])
     assert all(results.values()), {k: v for k, v in results.items() if not v}
@@ -282,7 +282,7 @@ def _logging_off(fmu_file, unzip_dir):
     return errors, ok
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_logging_off_and_no_logger_is_no_crash(built, unzipped, version, key):
     """FMI 2.0: an error is logged even with logging off; FMI 3.0: logging off is no
     logMessage call (2.3.1). No logger at all is no crash."""

@@ -11,7 +11,7 @@ import struct
 import pytest
 from fmpy import extract
 
-from tests.helpers.phases import EVERY, HELICOPTERS, REFUSED_STEP, STEPPING, initialized, into
+from tests.helpers.phases import EVERY, EXPORTED, HELICOPTERS, REFUSED_STEP, STEPPING, initialized, into
 from tests.helpers.raw_host import DISCARD, ERROR, OK, RawFMU, isolated
 
 
@@ -86,7 +86,7 @@ def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir
 OTHER = {2: ("native/Controller", "Controller"), 3: ("fmi3/Controller", "fmi3/References")}
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_fmu_states_bad_foreign_and_freed(built, unzipped, version, key):
     """FMU states as the standards say (freed sets NULL, a given state is reused) and every
     bad one refused with an Error: freed, NULL, garbage, another FMU's (in memory and

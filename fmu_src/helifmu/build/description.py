@@ -32,34 +32,40 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def _structure(table: Table, derivative_dependencies: dict | None):
+def _structure(table: Table, derivative_dependencies: dict | None, known: bool = True):
     """What ModelStructure lists, by variable: ``(outputs, derivatives, initial unknowns)``,
-    each a list of ``(variable, names it depends on or None for all)``."""
+    each a list of ``(variable, names it depends on or None for all)``; not *known* (an
+    exported slave's): every output and initial unknown may depend on everything."""
     me = derivative_dependencies is not None
-    outputs = [(v, ()) for v in table if v.causality == "output"]
+    outputs = [(v, () if known else None) for v in table if v.causality == "output"]
     derivatives = [(v, sorted(derivative_dependencies[v.name], key=table.vr)) for v in table if me and v.derivative]
-    initial = [(v, None if v.causality == "local" else sorted(v.depends_on, key=table.vr))   # a derivative: all
-               for v in table if (v.causality == "output" or v.derivative and me) and v.initial != "exact"]
+    initial = [(v, None if v.causality == "local" or not known else sorted(v.depends_on, key=table.vr))
+               for v in table if (v.causality == "output" or v.derivative and me) and v.initial != "exact"
+               or v.causality == "calculatedParameter"]   # a derivative, a slave's: all
     return outputs, derivatives, initial
 
 
 def _variable(vr: int, v) -> dict:
     """The attributes of the variable *v* at *vr* that both versions write alike."""
-    unit = "" if v.type == "Boolean" else f" [{v.unit}]"
+    unit = "" if v.type != "Real" or not v.unit else f" [{v.unit}]"
     attrs = {"name": v.name, "valueReference": str(vr), "description": f"{v.description}{unit}",
              "causality": v.causality, "variability": v.variability}
+    if not attrs["description"]:
+        del attrs["description"]
     if v.initial:
         attrs["initial"] = v.initial
     return attrs
 
 
-def _common(root: Element, table: Table, version: int, stop_time: float | None = None) -> None:
+def _common(root: Element, table: Table, version: int, stop_time: float | None = None,
+            experiment: dict | None = None) -> None:
     """UnitDefinitions, (FMI 3.0) TypeDefinitions, LogCategories and DefaultExperiment (its
-    stopTime *stop_time* if given)."""
+    stopTime *stop_time* if given; *experiment*: its attributes instead, a slave's)."""
     start, stop, step, tolerance = DEFAULT_EXPERIMENT
     stop = stop if stop_time is None else stop_time
-    used = dict.fromkeys([*(v.unit for v in table if v.type == "Real"), *(("s",) if version == 3 else ())])  # 3.0: time
-    units = SubElement(root, "UnitDefinitions")
+    used = dict.fromkeys([*(v.unit for v in table if v.type == "Real" and v.unit),
+                          *(("s",) if version == 3 else ())])  # 3.0: time
+    units = SubElement(root, "UnitDefinitions") if used else None
     for unit in used:
         SubElement(SubElement(units, "Unit", name=unit), "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
     if version == 3:
@@ -69,28 +75,36 @@ def _common(root: Element, table: Table, version: int, stop_time: float | None =
     categories = SubElement(root, "LogCategories")
     for category, text in LOG_CATEGORIES:
         SubElement(categories, "Category", name=category, description=text.replace("fmi2", f"fmi{version}"))
-    SubElement(root, "DefaultExperiment", startTime=_number(start), stopTime=_number(stop),
-               stepSize=_number(step), tolerance=_number(tolerance))
+    if experiment is None:
+        experiment = dict(startTime=start, stopTime=stop, stepSize=step, tolerance=tolerance)
+    if experiment:
+        SubElement(root, "DefaultExperiment", {k: _number(x) for k, x in experiment.items()})
 
 
 def model_description(name: str, table: Table, description: str, guid: str, generator: str,
                       source_files=("fmi2.c",), derivative_dependencies: dict | None = None,
-                      version: int = 2, stop_time: float | None = None) -> bytes:
+                      version: int = 2, stop_time: float | None = None, slave: dict | None = None) -> bytes:
     """The XML of the FMU *name* in FMI *version* (2 or 3); *generator* completes
     ``generationTool``. With *derivative_dependencies* (``{derivative name: [names of the
     states and inputs it depends on]}``) the FMU is Model Exchange too: the variables with a
     ``derivative`` are the state derivatives, in table order the continuous states.
-    *stop_time*: the DefaultExperiment's stopTime (default: :data:`DEFAULT_EXPERIMENT`'s)."""
+    *stop_time*: the DefaultExperiment's stopTime (default: :data:`DEFAULT_EXPERIMENT`'s).
+    *slave* (FMI 2.0, an exported pythonfmu slave's): ``{"info": {attribute: text} (author,
+    version, copyright, license), "experiment": {DefaultExperiment attribute: number}}``;
+    its dependencies are unknown (every output may depend on every input)."""
     make = _fmi3 if version == 3 else _fmi2
-    root = make(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time)
+    args = (slave,) if slave is not None else ()
+    root = make(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time, *args)
     return parseString(tostring(root, "UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time) -> Element:
+def _fmi2(name, table, description, guid, generator, source_files, derivative_dependencies, stop_time,
+          slave=None) -> Element:
+    info = {"author": "helifmu developers", "version": __version__, "license": "MIT"} if slave is None else \
+        slave["info"]
     root = Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description,
-        "author": "helifmu developers", "version": __version__, "license": "MIT",
-        "generationTool": f"helifmu {__version__} ({generator})", "variableNamingConvention": "flat",
+        "fmiVersion": "2.0", "modelName": name, "guid": guid, **({"description": description} if description else {}),
+        **info, "generationTool": f"helifmu {__version__} ({generator})", "variableNamingConvention": "flat",
         "numberOfEventIndicators": "0"})
     common = {"modelIdentifier": name, "needsExecutionTool": "false", "canNotUseMemoryManagementFunctions": "true",
               "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
@@ -113,7 +127,7 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
         files = SubElement(cs, "SourceFiles")
         for f in source_files:
             SubElement(files, "File", name=f)
-    _common(root, table, 2, stop_time)
+    _common(root, table, 2, stop_time, None if slave is None else slave["experiment"])
     variables = SubElement(root, "ModelVariables")
     for vr, v in enumerate(table):
         # FMI 2.0 section 2.2.7: the range is the region the model is designed for
@@ -121,10 +135,13 @@ def _fmi2(name, table, description, guid, generator, source_files, derivative_de
         if v.type == "Boolean":
             SubElement(scalar, "Boolean", _boolean(v))
             continue
-        real = _values(table, v, {"unit": v.unit}, derivative_dependencies is not None, 1)
+        if v.type in ("Integer", "String"):
+            SubElement(scalar, v.type, {} if v.start is None else {"start": str(v.start)})
+            continue
+        real = _values(table, v, {"unit": v.unit} if v.unit else {}, derivative_dependencies is not None, 1)
         SubElement(scalar, "Real", real)
     index = {v.name: str(i) for i, v in enumerate(table, 1)}   # FMI 2.0 refers by index from 1
-    outputs, derivatives, initial = _structure(table, derivative_dependencies)
+    outputs, derivatives, initial = _structure(table, derivative_dependencies, slave is None)
     structure = SubElement(root, "ModelStructure")
     _unknowns(SubElement(structure, "Outputs"), "Unknown", "index", index, outputs)
     if derivatives:

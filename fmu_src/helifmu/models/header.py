@@ -12,7 +12,9 @@ import re
 
 from ..variables import Table
 
-CAUSALITY = {"parameter": 0, "input": 1, "output": 2, "local": 3}
+CAUSALITY = {"parameter": 0, "input": 1, "output": 2, "local": 3, "calculatedParameter": 4}
+#: The types as runtime.h numbers them (VAR_TYPE).
+TYPES = {"Real": 0, "Boolean": 1, "Integer": 2, "String": 3}
 
 
 def c_string(text: str) -> str:
@@ -35,15 +37,16 @@ def tables(table: Table, identifier: str, guid: str, tolerance: float, generator
         f"#define N_VARS {len(table)}",
         f"#define CAUSALITY_PARAMETER {CAUSALITY['parameter']}",
         f"#define CAUSALITY_INPUT {CAUSALITY['input']}", "",
-        c_array("double", "START", (repr(0.0 if v.start is None else float(v.start)) for v in table)),
+        c_array("double", "START", (repr(0.0 if v.start is None or v.type == "String" else float(v.start)) for v in table)),
         "static const char *const NAMES[] = {" + ", ".join(c_string(v.name) for v in table) + "};",
         "static const char *const DESCRIPTIONS[] = {" + ", ".join(
-            c_string(f"{v.description}, {v.unit}") for v in table) + "};",
+            c_string(", ".join(filter(None, (v.description, v.unit)))) for v in table) + "};",
         c_array("int", "CAUSALITY", (CAUSALITY[v.causality] for v in table)),
         c_array("int", "CALCULATED", (int(v.initial == "calculated") for v in table)),
         c_array("int", "TUNABLE", (int(v.variability == "tunable") for v in table)),
-        f"#define N_BOOLEANS {sum(v.type == 'Boolean' for v in table)}",
-        c_array("int", "IS_BOOLEAN", (int(v.type == "Boolean") for v in table)), "",
+        c_array("int", "CONSTANT", (int(v.variability == "constant") for v in table)),
+        *(f"#define N_{t.upper()}S {sum(v.type == t for v in table)}" for t in ("Boolean", "Integer", "String")),
+        c_array("int", "VAR_TYPE", (TYPES[v.type] for v in table)), "",
     ]
 
 

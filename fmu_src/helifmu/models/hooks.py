@@ -30,13 +30,15 @@ class Hooks:
     ----------
     resources : str
         The FMU's resources folder (the decoded fmuResourceLocation).
+    **kwargs
+        ``instance_name`` and ``visible``, as pythonfmu passes them (unused here).
     """
 
     table: Table
     #: Length of w, the model's own numbers in the FMU state.
     n_internal = 1
 
-    def __init__(self, resources: str):
+    def __init__(self, resources: str, **kwargs):
         self.resources = resources
         self._v = bytearray(8 * len(self.table))
         self._w = bytearray(8 * self.n_internal)

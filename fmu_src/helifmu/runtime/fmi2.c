@@ -138,8 +138,10 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
 
 #define NO_SUCH(function, type, mask) \
     { (void)value; return (fmi2Status)no_such(comp, function, type, mask, vr, n); }
+#if !N_INTEGERS
 fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
     NO_SUCH("fmi2GetInteger", "Integer", MASK_GET)
+#endif
 #if N_BOOLEANS
 BOOLEAN_FUNCTIONS(fmi2Boolean)
 fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
@@ -156,12 +158,35 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
 fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[])
     NO_SUCH("fmi2SetBoolean", "Boolean", MASK_SET)
 #endif
-fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2String value[])
-    NO_SUCH("fmi2GetString", "String", MASK_GET)
+#if N_INTEGERS
+INTEGER_FUNCTIONS(fmi2Integer)
+fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
+{
+    return (fmi2Status)get_integers_fmi2Integer(comp, "fmi2GetInteger", vr, n, value);
+}
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
+{
+    return (fmi2Status)set_integers_fmi2Integer(comp, "fmi2SetInteger", vr, n, value);
+}
+#else
 fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[])
     NO_SUCH("fmi2SetInteger", "Integer", MASK_SET)
+#endif
+#if N_STRINGS
+fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2String value[])
+{
+    return (fmi2Status)get_strings(comp, "fmi2GetString", vr, n, value);
+}
+fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2String value[])
+{
+    return (fmi2Status)set_strings(comp, "fmi2SetString", vr, n, value);
+}
+#else
+fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, fmi2String value[])
+    NO_SUCH("fmi2GetString", "String", MASK_GET)
 fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t n, const fmi2String value[])
     NO_SUCH("fmi2SetString", "String", MASK_SET)
+#endif
 
 /* ---- stepping ------------------------------------------------------------------------- */
 /* A refused step is fmi2Discard, and the FMU asks to be terminated

@@ -47,6 +47,7 @@ typedef struct _ts PyThreadState;
     F(PyObject *, PyDict_GetItemString, (PyObject *, const char *)) \
     F(char *, PyByteArray_AsString, (PyObject *)) \
     F(Py_ssize_t, PyByteArray_Size, (PyObject *)) \
+    F(PyObject *, PyByteArray_FromStringAndSize, (const char *, Py_ssize_t)) \
     F(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **)) \
     F(void, PyErr_Clear, (void))
 

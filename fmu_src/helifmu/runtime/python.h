@@ -36,16 +36,21 @@ typedef struct {
     PyObject *obj; /* the model's Python object */
     PyObject *v;   /* its bytearrays */
     PyObject *w;
+    void (*log)(void *, int, const char *); /* an exported slave's: where its messages go */
+    void *instance;
+    PyObject **strings; /* the last strings got (slave.h), kept until the next get */
+    size_t n_strings;
 } PyModel;
 
-/* load(resources, tag, hooks, cls): the model object, from the package bundled in resources/;
-   a package cached from an extraction of this FMU that is gone is loaded again. */
+/* load(resources, tag, hooks, cls, name): the model object, from the package bundled in
+   resources/, made as cls(resources, instance_name=name, visible=False) (pythonfmu's
+   keywords); a package cached from an extraction of this FMU that is gone is loaded again. */
 static const char BOOT[] =
     "import importlib, importlib.util, os, sys\n"
-    "def load(resources, tag, hooks, cls):\n"
+    "def load(resources, tag, hooks, cls, name):\n"
     "    if not os.path.isdir(resources):\n"
     "        raise FileNotFoundError('the resources folder ' + resources + ' does not exist')\n"
-    "    name = '_helifmu_' + tag\n"
+    "    instance, name = name, '_helifmu_' + tag\n"
     "    module = sys.modules.get(name)\n"
     "    if module is not None and not os.path.isdir(module.__path__[0]):\n"
     "        for key in [k for k in sys.modules if k == name or k.startswith(name + '.')]:\n"
@@ -64,9 +69,20 @@ static const char BOOT[] =
     "        except BaseException:\n"
     "            del sys.modules[name]\n"
     "            raise\n"
-    "    return getattr(importlib.import_module(name + '.' + hooks), cls)(resources)\n";
+    "    return getattr(importlib.import_module(name + '.' + hooks), cls)(resources, instance_name=instance,\n"
+    "                                                                      visible=False)\n";
 
 static PyObject *boot_load;       /* BOOT's load, once per process */
+
+#ifdef MODEL_SLAVE
+/* an exported slave's exceptions are its own; after each call its log goes to the host */
+#define PY_ERROR_WHAT "exception in the slave's %s"
+static void drain_log(void *model);
+#define PY_AFTER_CALL(m) drain_log(m)
+#else
+#define PY_ERROR_WHAT "internal error in %s"
+#define PY_AFTER_CALL(m) (void)(m)
+#endif
 static char python_error[900];    /* why the interpreter could not be had, if so */
 
 #ifndef PY_LIBRARY
@@ -356,12 +372,13 @@ static BOOL CALLBACK start_python_once(PINIT_ONCE once, PVOID p, PVOID *ctx)
 }
 #endif
 
-static void *model_instantiate(const char *resources, char *msg, size_t n)
+#define MODEL_INSTANTIATE_NAMED /* runtime.h passes the instance name */
+static void *model_instantiate_named(const char *instance, const char *resources, char *msg, size_t n)
 {
     char path[4096];
     PyModel *m;
     PyGILState_STATE gil;
-    PyObject *location;
+    PyObject *location, *name;
     if (!resource_path(resources, path, sizeof path, msg, n))
         return NULL;
 #ifdef _WIN32
@@ -380,10 +397,11 @@ static void *model_instantiate(const char *resources, char *msg, size_t n)
     }
     gil = PyGILState_Ensure();
     location = PyUnicode_DecodeFSDefault(path);
-    if (location) {
-        m->obj = PyObject_CallFunction(boot_load, "Osss", location, PY_TAG, PY_MODULE, PY_CLASS);
-        Py_DecRef(location);
-    }
+    name = PyUnicode_DecodeFSDefault(instance);
+    if (location && name)
+        m->obj = PyObject_CallFunction(boot_load, "OsssO", location, PY_TAG, PY_MODULE, PY_CLASS, name);
+    if (location) Py_DecRef(location);
+    if (name) Py_DecRef(name);
     if (m->obj) {
         m->v = PyObject_GetAttrString(m->obj, "_v");
         m->w = m->v ? PyObject_GetAttrString(m->obj, "_w") : NULL;
@@ -419,7 +437,10 @@ static void model_free(void *model)
     Py_DecRef(m->obj);
     Py_DecRef(m->v);
     Py_DecRef(m->w);
+    for (size_t i = 0; i < m->n_strings; i++)
+        if (m->strings[i]) Py_DecRef(m->strings[i]);
     PyGILState_Release(gil);
+    free(m->strings);
     free(m);
 }
 
@@ -459,13 +480,14 @@ static int call(void *model, double *v, double *w, const char *method, char *msg
         }
     }
     if (done < 0) {
-        char what[64];
-        snprintf(what, sizeof what, "internal error in %s", method);
+        char what[96];
+        snprintf(what, sizeof what, PY_ERROR_WHAT, method);
         describe_exception(what, msg, n);
     }
     if (result) Py_DecRef(result);
     if (fn) Py_DecRef(fn);
     if (args) Py_DecRef(args);
+    PY_AFTER_CALL(m);
     PyGILState_Release(gil);
     return done;
 }
@@ -493,12 +515,18 @@ static int model_tuned(void *m, double *v, double *w, char *msg, size_t n)
     return call(m, v, w, "tuned", msg, n, "()");
 }
 
+#ifndef MODEL_SLAVE /* a slave restores its state through slave.h's model_load */
 static int model_restored(void *m, double *v, double *w, int phase, double tol, char *msg, size_t n)
 {
     return call(m, v, w, "restored", msg, n, "(id)", phase & (STEP_COMPLETE | STEP_FAILED | TERMINATED) ? 1 : 0, tol);
 }
+#endif
 
 static int model_do_step(void *m, double *v, double *w, double t, double h, double tol, char *msg, size_t n)
 {
     return call(m, v, w, "do_step", msg, n, "(ddd)", t, h, tol);
 }
+
+#ifdef MODEL_SLAVE
+#include "slave.h"
+#endif

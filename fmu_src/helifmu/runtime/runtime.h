@@ -32,6 +32,17 @@
  *   model_restored(m, v, w, phase, tol, msg, n)  an FMU state was put in v and w (1 ok)
  * Hooks that fail leave v and w as they were: a refused call changes nothing. A call that
  * is refused returns Error with a log message naming the function and what is wrong.
+ * An exported pythonfmu slave (model.h defines MODEL_SLAVE; python.h has these hooks) also
+ * has, each 1 ok, 0 refused, -1 error, with no-op defaults for every other model:
+ *   model_values_set(m, v, w, msg, n)       after a set: the new values go to the slave
+ *   model_experiment(m, v, w, tol_defined, tol, start, stop_defined, stop, msg, n)
+ *   model_event(m, v, w, method, msg, n)    enter_initialization_mode, terminate
+ *   model_reset(m, msg, n)                  a new slave for fmi2Reset
+ *   model_get_strings / model_set_strings   the String variables (kept by the slave)
+ *   model_save(m, &blob, &size, msg, n), model_load(m, v, w, blob, size, msg, n) and
+ *   model_check_blob(m, blob, size, msg, n) the slave's own part of an FMU state
+ *   model_set_logger(m, log, c)             where the slave's log messages go
+ * Integer variables are kept in v as doubles (VAR_TYPE 2), Booleans as 0.0 and 1.0 (1).
  */
 #include <math.h>
 #include <stdarg.h>
@@ -105,6 +116,41 @@ enum {
 
 #include "model.h"
 
+#define TYPE_REAL 0
+#define TYPE_BOOLEAN 1
+#define TYPE_INTEGER 2
+#define TYPE_STRING 3
+static const char *const TYPE_NAME[] = {"Real", "Boolean", "Integer", "String"};
+
+#ifndef MODEL_SLAVE /* the hooks only an exported slave has: no-ops */
+static inline int model_values_set(void *m, double *v, double *w, char *msg, size_t n)
+{
+    (void)m; (void)v; (void)w; (void)msg; (void)n;
+    return 1;
+}
+static inline int model_experiment(void *m, double *v, double *w, int tol_defined, double tol, double start,
+                                   int stop_defined, double stop, char *msg, size_t n)
+{
+    (void)m; (void)v; (void)w; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
+    (void)msg; (void)n;
+    return 1;
+}
+static inline int model_event(void *m, double *v, double *w, const char *method, char *msg, size_t n)
+{
+    (void)m; (void)v; (void)w; (void)method; (void)msg; (void)n;
+    return 1;
+}
+static inline int model_reset(void *m, char *msg, size_t n)
+{
+    (void)m; (void)msg; (void)n;
+    return 1;
+}
+static inline void model_set_logger(void *m, void (*log)(void *, int, const char *), void *c)
+{
+    (void)m; (void)log; (void)c;
+}
+#endif
+
 #ifdef TIME_VR
 #define N_VISIBLE (N_VARS + 1) /* the variables and the independent variable */
 #else
@@ -157,6 +203,8 @@ typedef struct Saved {
     struct Saved *next;
     const Instance *owner;
     State s;
+    unsigned char *blob; /* an exported slave's own state (its _fmu_state_to_bytes), else NULL */
+    size_t blob_size;
 } Saved;
 
 static Saved *registry;
@@ -206,6 +254,7 @@ static int free_states(const void *p, const Instance *owner)
     while (dead) {
         Saved *next = dead->next;
         dead->magic = 0;
+        free(dead->blob);
         free(dead);
         dead = next;
     }
@@ -226,6 +275,12 @@ static void logf_(Instance *c, Status status, const char *fmt, ...)
 }
 
 #define FAIL(...) (logf_(c, RT_ERROR, __VA_ARGS__), RT_ERROR)
+
+/* A message of the model's own (an exported slave's log) with its status. */
+static void log_from_model(void *instance, int status, const char *text)
+{
+    logf_((Instance *)instance, status >= RT_OK && status <= 4 ? (Status)status : RT_ERROR, "%s", text);
+}
 
 /* The entry of every function that takes an instance: NULL or not an instance of this FMU
    is Error (with nothing to log to); a call in a phase not in *mask* is Error. */
@@ -332,7 +387,11 @@ static Instance *instantiate(const char *function, const char *name, const char 
         refuse_instance(host, name, log_on, text);
         return NULL;
     }
+#ifdef MODEL_INSTANTIATE_NAMED
+    model = model_instantiate_named(name, resources, message, sizeof message);
+#else
     model = model_instantiate(resources, message, sizeof message);
+#endif
     if (!model) {
         snprintf(text, sizeof text, "%s: %s", function, message);
         refuse_instance(host, name, log_on, text);
@@ -351,6 +410,7 @@ static Instance *instantiate(const char *function, const char *name, const char 
     c->host = *host;
     strncpy(c->name, name, sizeof c->name - 1);
     c->log_on = log_on;
+    model_set_logger(model, log_from_model, c);
     reset_state(c);
     return c;
 }
@@ -396,7 +456,7 @@ static Status set_debug_logging(void *comp, const char *function, int on, size_t
 static Status setup_experiment(void *comp, const char *function, int tol_defined, double tol, double start,
                                int stop_defined, double stop)
 {
-    char a[32], b[32];
+    char a[32], b[32], message[512];
     BEGIN(function, INSTANTIATED);
     if (!isfinite(start))
         return FAIL("%s: startTime = %s: must be a finite number", function, repr(start, a, sizeof a));
@@ -405,6 +465,9 @@ static Status setup_experiment(void *comp, const char *function, int tol_defined
     if (stop_defined && !(stop >= start))
         return FAIL("%s: stopTime = %s: must not be before startTime = %s", function, repr(stop, a, sizeof a),
                     repr(start, b, sizeof b));
+    if (model_experiment(c->model, c->s.v, c->s.w, tol_defined, tol, start, stop_defined, stop, message,
+                         sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
     if (tol_defined)
         c->s.tolerance = tol;
     c->s.stop_defined = stop_defined != 0;
@@ -414,17 +477,20 @@ static Status setup_experiment(void *comp, const char *function, int tol_defined
     return RT_OK;
 }
 
-/* A call that only moves the instance from a phase of *from* to the phase *to*. */
-static Status move_to(void *comp, const char *function, int from, int to)
+/* A call that moves the instance from *from* to *to* and tells the model (*method*). */
+static Status event(void *comp, const char *function, int from, int to, const char *method)
 {
+    char message[512];
     BEGIN(function, from);
+    if (model_event(c->model, c->s.v, c->s.w, method, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
     c->s.phase = to;
     return RT_OK;
 }
 
 static Status enter_initialization(void *comp, const char *function)
 {
-    return move_to(comp, function, INSTANTIATED, INITIALIZATION);
+    return event(comp, function, INSTANTIATED, INITIALIZATION, "enter_initialization_mode");
 }
 
 static Status exit_initialization(void *comp, const char *function)
@@ -448,11 +514,17 @@ static Status exit_initialization(void *comp, const char *function)
     return RT_OK;
 }
 
-static Status terminate(void *comp, const char *function) { return move_to(comp, function, RUNNING, TERMINATED); }
+static Status terminate(void *comp, const char *function)
+{
+    return event(comp, function, RUNNING, TERMINATED, "terminate");
+}
 
 static Status reset(void *comp, const char *function)
 {
+    char message[512];
     BEGIN(function, ANY_PHASE);
+    if (model_reset(c->model, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
     reset_state(c);
     return RT_OK;
 }
@@ -468,16 +540,16 @@ static Status unknown_vr(Instance *c, const char *function, unsigned vr)
                 N_VISIBLE - 1);
 }
 
-/* A variable of the other type than the function's (a Boolean is kept in v as 0.0 or 1.0). */
-static Status wrong_type(Instance *c, const char *function, unsigned vr, int boolean)
+/* A variable of another type than the function's (*type*, a TYPE_). */
+static Status wrong_type(Instance *c, const char *function, unsigned vr, int type)
 {
-    return FAIL("%s: %s is a %s variable: not one of this function's type (%s)", function, NAMES[vr],
-                boolean ? "Real" : "Boolean", boolean ? "Boolean" : "Real");
+    return FAIL("%s: %s is a%s %s variable: not one of this function's type (%s)", function, NAMES[vr],
+                VAR_TYPE[vr] == TYPE_INTEGER ? "n" : "", TYPE_NAME[VAR_TYPE[vr]], TYPE_NAME[type]);
 }
 
-/* The values of vr[0..n-1], of Real variables (boolean 0) or of Boolean ones (1, as 0.0 or
-   1.0: the layer converts them). */
-static Status get_values(void *comp, const char *function, const unsigned vr[], size_t n, double value[], int boolean)
+/* The values of vr[0..n-1], of the variables of *type* (Booleans as 0.0 or 1.0, Integers as
+   doubles: the layer converts them). */
+static Status get_values(void *comp, const char *function, const unsigned vr[], size_t n, double value[], int type)
 {
     BEGIN(function, MASK_GET);
     if (!n)
@@ -487,8 +559,8 @@ static Status get_values(void *comp, const char *function, const unsigned vr[], 
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_VISIBLE)
             return unknown_vr(c, function, vr[i]);
-        if ((vr[i] < N_VARS ? IS_BOOLEAN[vr[i]] : 0) != boolean)
-            return wrong_type(c, function, vr[i], boolean);
+        if ((vr[i] < N_VARS ? VAR_TYPE[vr[i]] : TYPE_REAL) != type)
+            return wrong_type(c, function, vr[i], type);
     }
 #ifdef MODEL_EXCHANGE
     for (size_t i = 0; i < n; i++)
@@ -506,43 +578,54 @@ static Status get_values(void *comp, const char *function, const unsigned vr[], 
 
 static Status get_real(void *comp, const char *function, const unsigned vr[], size_t n, double value[])
 {
-    return get_values(comp, function, vr, n, value, 0);
+    return get_values(comp, function, vr, n, value, TYPE_REAL);
 }
 
-/* Set vr[0..n-1] to value[...], Real (boolean 0) or Boolean (1: 0.0 or 1.0), all checked
-   before any is set. */
+/* The checks of a set of variable *r* of *type* in the instance's phase (value: NULL for a
+   String), Error if it cannot be set. */
+static Status settable(Instance *c, const char *function, unsigned r, int type, const double *value)
+{
+    char buf[32], message[512];
+    if (r >= N_VISIBLE)
+        return unknown_vr(c, function, r);
+    if (r >= N_VARS)
+        return FAIL("%s: time is the independent variable and cannot be set", function);
+    if (VAR_TYPE[r] != type)
+        return wrong_type(c, function, r, type);
+    if (value && !isfinite(*value))
+        return FAIL("%s: %s = %s: must be a finite number (%s)", function, NAMES[r], repr(*value, buf, sizeof buf),
+                    DESCRIPTIONS[r]);
+    if (CALCULATED[r] || CONSTANT[r])
+        return FAIL("%s: %s is %s by the FMU and cannot be set", function, NAMES[r],
+                    CONSTANT[r] ? "a constant" : "calculated");
+    if (value && CAUSALITY[r] == CAUSALITY_PARAMETER && !model_check_parameter(r, *value, message, sizeof message))
+        return FAIL("%s: %s", function, message); /* its rules and range (min, max) */
+    if ((c->s.phase & RUNNING) && CAUSALITY[r] != CAUSALITY_INPUT && !TUNABLE[r])
+        return FAIL("%s: %s is a %s and can only be set before " F_EXIT_INIT, function, NAMES[r],
+                    CAUSALITY[r] == CAUSALITY_PARAMETER ? "fixed parameter" : "start value");
+    if (c->s.phase == CONTINUOUS_TIME_MODE && TUNABLE[r])
+        return FAIL("%s: %s is a tunable parameter: it can be set in event mode, not in "
+                    "continuous-time mode", function, NAMES[r]);
+    return RT_OK;
+}
+
+/* Set vr[0..n-1] to value[...] of *type* (Booleans 0.0 or 1.0, Integers as doubles), all
+   checked before any is set. */
 static Status set_values(void *comp, const char *function, const unsigned vr[], size_t n, const double value[],
-                         int boolean)
+                         int type)
 {
     int tuned = 0;
-    char buf[32], message[512];
+    char message[512];
     BEGIN(function, MASK_SET);
     if (!n)
         return RT_OK;
     NOT_NULL(function, vr);
     NOT_NULL(function, value);
     for (size_t i = 0; i < n; i++) {  /* all checked before any is set */
-        unsigned r = vr[i];
-        if (r >= N_VISIBLE)
-            return unknown_vr(c, function, r);
-        if (r >= N_VARS)
-            return FAIL("%s: time is the independent variable and cannot be set", function);
-        if (IS_BOOLEAN[r] != boolean)
-            return wrong_type(c, function, r, boolean);
-        if (!isfinite(value[i]))
-            return FAIL("%s: %s = %s: must be a finite number (%s)", function, NAMES[r],
-                        repr(value[i], buf, sizeof buf), DESCRIPTIONS[r]);
-        if (CALCULATED[r])
-            return FAIL("%s: %s is calculated by the FMU and cannot be set", function, NAMES[r]);
-        if (CAUSALITY[r] == CAUSALITY_PARAMETER && !model_check_parameter(r, value[i], message, sizeof message))
-            return FAIL("%s: %s", function, message); /* its rules and range (min, max) */
-        if ((c->s.phase & RUNNING) && CAUSALITY[r] != CAUSALITY_INPUT && !TUNABLE[r])
-            return FAIL("%s: %s is a %s and can only be set before " F_EXIT_INIT, function, NAMES[r],
-                        CAUSALITY[r] == CAUSALITY_PARAMETER ? "fixed parameter" : "start value");
-        if (c->s.phase == CONTINUOUS_TIME_MODE && TUNABLE[r])
-            return FAIL("%s: %s is a tunable parameter: it can be set in event mode, not in "
-                        "continuous-time mode", function, NAMES[r]);
-        tuned |= TUNABLE[r];
+        Status status = settable(c, function, vr[i], type, &value[i]);
+        if (status != RT_OK)
+            return status;
+        tuned |= TUNABLE[vr[i]];
     }
     if ((c->s.phase & RUNNING) && tuned) { /* new gains: checked, refused as a whole */
         State s = c->s;
@@ -555,8 +638,19 @@ static Status set_values(void *comp, const char *function, const unsigned vr[], 
         c->s = s;
         return RT_OK;
     }
+#ifdef MODEL_SLAVE
+    { /* the slave's setters may refuse: then nothing changes */
+        State s = c->s;
+        for (size_t i = 0; i < n; i++)
+            s.v[vr[i]] = value[i];
+        if (model_values_set(c->model, s.v, s.w, message, sizeof message) != 1)
+            return FAIL("%s: %s", function, message);
+        c->s = s;
+    }
+#else
     for (size_t i = 0; i < n; i++)
         c->s.v[vr[i]] = value[i];
+#endif
     if (!(c->s.phase & RUNNING))
         model_update_calculated(c->model, c->s.v);
     return RT_OK;
@@ -564,47 +658,99 @@ static Status set_values(void *comp, const char *function, const unsigned vr[], 
 
 static Status set_real(void *comp, const char *function, const unsigned vr[], size_t n, const double value[])
 {
-    return set_values(comp, function, vr, n, value, 0);
+    return set_values(comp, function, vr, n, value, TYPE_REAL);
 }
 
-#if N_BOOLEANS
-/* get_booleans_T and set_booleans_T: the layer's Booleans of C type T (fmi2Boolean, fmi3Boolean)
-   through doubles 0.0 and 1.0, with the checks of get_values and set_values */
-#define BOOLEAN_FUNCTIONS(T)                                                                              \
-    static Status get_booleans_##T(void *comp, const char *function, const unsigned vr[], size_t n, T value[]) \
+/* get_NAME and set_NAME: the layer's values of C type T of the variables of TYPE through
+   doubles (GET converts a double x to T, SET a T value to a double), with the checks of
+   get_values and set_values: BOOLEAN_FUNCTIONS(fmi2Boolean), INTEGER_FUNCTIONS(fmi2Integer) */
+#define CONVERTED_FUNCTIONS(NAME, T, TYPE, GET, SET)                                                      \
+    static Status get_##NAME(void *comp, const char *function, const unsigned vr[], size_t n, T value[])  \
     {                                                                                                     \
         double x[64];                                                                                     \
         for (size_t i = 0;; i += 64) {                                                                    \
             size_t m = n - i < 64 ? n - i : 64;                                                           \
-            Status s = get_values(comp, function, vr ? vr + i : NULL, m, value ? x : NULL, 1);            \
+            Status s = get_values(comp, function, vr ? vr + i : NULL, m, value ? x : NULL, TYPE);         \
             if (s != RT_OK)                                                                               \
                 return s;                                                                                 \
             for (size_t j = 0; j < m; j++)                                                                \
-                value[i + j] = x[j] != 0.0;                                                               \
+                value[i + j] = GET(x[j]);                                                                 \
             if (i + m >= n)                                                                               \
                 return RT_OK;                                                                             \
         }                                                                                                 \
     }                                                                                                     \
-    static Status set_booleans_##T(void *comp, const char *function, const unsigned vr[], size_t n,        \
-                                   const T value[])                                                       \
+    static Status set_##NAME(void *comp, const char *function, const unsigned vr[], size_t n, const T value[]) \
     {                                                                                                     \
         double *x = NULL;                                                                                 \
         Status s = phase_allows(comp, function, MASK_SET);                                                \
         if (s != RT_OK || !n || !value)                                                                   \
-            return s != RT_OK ? s : set_values(comp, function, vr, n, NULL, 1);                           \
+            return s != RT_OK ? s : set_values(comp, function, vr, n, NULL, TYPE);                        \
         x = (double *)malloc(n * sizeof(double));                                                         \
         if (!x)                                                                                           \
             return refuse(comp, "%s: out of memory", function);                                           \
         for (size_t i = 0; i < n; i++)                                                                    \
-            x[i] = value[i] ? 1.0 : 0.0;                                                                  \
-        s = set_values(comp, function, vr, n, x, 1);                                                      \
+            x[i] = SET(value[i]);                                                                         \
+        s = set_values(comp, function, vr, n, x, TYPE);                                                   \
         free(x);                                                                                          \
         return s;                                                                                         \
     }
+#define BOOLEAN_GET(x) ((x) != 0.0)
+#define BOOLEAN_SET(b) ((b) ? 1.0 : 0.0)
+#define INTEGER_GET(x) (x) /* an integral double in the int32 range: exact */
+#define INTEGER_SET(i) ((double)(i))
+#define BOOLEAN_FUNCTIONS(T) CONVERTED_FUNCTIONS(booleans_##T, T, TYPE_BOOLEAN, BOOLEAN_GET, BOOLEAN_SET)
+#define INTEGER_FUNCTIONS(T) CONVERTED_FUNCTIONS(integers_##T, T, TYPE_INTEGER, INTEGER_GET, INTEGER_SET)
+
+#if N_STRINGS
+/* Strings are the slave's: the runtime checks, python.h reads and writes them. Pointers
+   returned stay valid until the next get of strings on the instance (FMI 2.0 2.1.7). */
+static Status get_strings(void *comp, const char *function, const unsigned vr[], size_t n, const char *value[])
+{
+    char message[512];
+    BEGIN(function, MASK_GET);
+    if (!n)
+        return RT_OK;
+    NOT_NULL(function, vr);
+    NOT_NULL(function, value);
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= N_VISIBLE)
+            return unknown_vr(c, function, vr[i]);
+        if ((vr[i] < N_VARS ? VAR_TYPE[vr[i]] : TYPE_REAL) != TYPE_STRING)
+            return wrong_type(c, function, vr[i], TYPE_STRING);
+    }
+    if (model_get_strings(c->model, vr, n, value, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
+    return RT_OK;
+}
+
+static Status set_strings(void *comp, const char *function, const unsigned vr[], size_t n, const char *const value[])
+{
+    char message[512];
+    State s;
+    BEGIN(function, MASK_SET);
+    if (!n)
+        return RT_OK;
+    NOT_NULL(function, vr);
+    NOT_NULL(function, value);
+    for (size_t i = 0; i < n; i++) {
+        Status status = settable(c, function, vr[i], TYPE_STRING, NULL);
+        if (status != RT_OK)
+            return status;
+        if (!value[i])
+            return FAIL("%s: value[%s] of %s is NULL: must be a string", function, ZU(i), NAMES[vr[i]]);
+    }
+    s = c->s;
+    if (model_set_strings(c->model, s.v, s.w, vr, n, value, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
+    c->s = s;
+    return RT_OK;
+}
 #endif
 
 /* Get or set of a type the FMU has no variable of: fine for no variables, else Error. */
-static Status no_such(void *comp, const char *function, const char *type, int mask, const unsigned vr[], size_t n)
+/* inline: unused where the FMU has every type */
+static inline Status no_such(void *comp, const char *function, const char *type, int mask, const unsigned vr[],
+                             size_t n)
 {
     BEGIN(function, mask);
     return n ? FAIL("%s: " MODEL_IDENTIFIER " has no %s variables (value reference %u)", function, type,
@@ -697,6 +843,21 @@ static Status get_state(void *comp, const char *function, void **state)
         if (!saved)
             return FAIL("%s: out of memory", function);
     }
+#ifdef MODEL_SLAVE
+    {
+        char message[512];
+        unsigned char *blob = NULL;
+        size_t size = 0;
+        if (model_save(c->model, &blob, &size, message, sizeof message) != 1) {
+            if (!*state)
+                free_states(saved, NULL);
+            return FAIL("%s: %s", function, message);
+        }
+        free(saved->blob);
+        saved->blob = blob;
+        saved->blob_size = size;
+    }
+#endif
     saved->s = c->s;
     *state = saved;
     return RT_OK;
@@ -710,6 +871,12 @@ static int check_state(const State *s, char *msg, size_t n)
     for (int i = 0; i < N_VARS; i++)
         if (!isfinite(s->v[i])) {
             snprintf(msg, n, "%s = %s in the state: must be a finite number", NAMES[i], repr(s->v[i], buf, sizeof buf));
+            return 0;
+        }
+    for (int i = 0; i < N_VARS; i++)
+        if (VAR_TYPE[i] == TYPE_INTEGER && !(s->v[i] == floor(s->v[i]) && fabs(s->v[i]) <= 2147483647.0)) {
+            snprintf(msg, n, "%s = %s in the state: must be an Integer (int32)", NAMES[i],
+                     repr(s->v[i], buf, sizeof buf));
             return 0;
         }
     for (int i = 0; i < N_INTERNAL; i++)
@@ -756,8 +923,13 @@ static Status set_state(void *comp, const char *function, void *state)
                     F_DESERIALIZE " returned and that was not freed)", function);
     /* the model's hooks rebuild what they keep from it; on failure nothing changes */
     t = saved->s;
+#ifdef MODEL_SLAVE
+    if (model_load(c->model, t.v, t.w, saved->blob, saved->blob_size, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
+#else
     if (model_restored(c->model, t.v, t.w, t.phase, t.tolerance, message, sizeof message) != 1)
         return FAIL("%s: %s", function, message);
+#endif
     c->s = t;
     return RT_OK;
 }
@@ -774,7 +946,8 @@ static Status free_state(void *comp, const char *function, void **state)
     return RT_OK;
 }
 
-/* Serialized: this header, then State (native byte order: for this platform's binaries). */
+/* Serialized: this header, then State (native byte order: for this platform's binaries); an
+   exported slave's then the length of its own part (uint64_t) and that part. */
 #define SERIAL_MAGIC "helifmu-state"
 #define SERIAL_VERSION 3
 typedef struct {
@@ -796,13 +969,25 @@ static void make_header(Header *h)
     strncpy(h->guid, MODEL_GUID, sizeof h->guid - 1);
 }
 
+/* The bytes of the slave's part of a serialized state (none for other models). */
+static size_t serialized_blob(const Saved *saved)
+{
+#ifdef MODEL_SLAVE
+    return sizeof(uint64_t) + saved->blob_size;
+#else
+    (void)saved;
+    return 0;
+#endif
+}
+
 static Status serialized_size(void *comp, const char *function, void *state, size_t *size)
 {
     BEGIN(function, ANY_PHASE);
     NOT_NULL(function, size);
-    if (!state || !find_state(state))
+    Saved *saved = state ? find_state(state) : NULL;
+    if (!saved)
         return FAIL("%s: FMUState is not a state of " MODEL_IDENTIFIER, function);
-    *size = sizeof(Header) + sizeof(State);
+    *size = sizeof(Header) + sizeof(State) + serialized_blob(saved);
     return RT_OK;
 }
 
@@ -815,12 +1000,20 @@ static Status serialize(void *comp, const char *function, void *state, unsigned 
     saved = state ? find_state(state) : NULL;
     if (!saved)
         return FAIL("%s: FMUState is not a state of " MODEL_IDENTIFIER, function);
-    if (size < sizeof h + sizeof(State))
+    if (size < sizeof h + sizeof(State) + serialized_blob(saved))
         return FAIL("%s: size = %s bytes is too small (the serialized size is %s)", function, ZU(size),
-                    ZU(sizeof h + sizeof(State)));
+                    ZU(sizeof h + sizeof(State) + serialized_blob(saved)));
     make_header(&h);
     memcpy(bytes, &h, sizeof h);
     memcpy(bytes + sizeof h, &saved->s, sizeof(State));
+#ifdef MODEL_SLAVE
+    {
+        uint64_t length = saved->blob_size;
+        memcpy(bytes + sizeof h + sizeof(State), &length, sizeof length);
+        if (saved->blob_size)
+            memcpy(bytes + sizeof h + sizeof(State) + sizeof length, saved->blob, saved->blob_size);
+    }
+#endif
     return RT_OK;
 }
 
@@ -828,8 +1021,13 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
 {
     Header mine, theirs;
     State s;
-    Saved *saved;
+    Saved *saved = NULL;
     char message[512];
+#ifdef MODEL_SLAVE
+    const unsigned char *blob;
+    size_t blob_size;
+    unsigned char *copy;
+#endif
     BEGIN(function, ANY_PHASE);
     NOT_NULL(function, state);
     if (size && !bytes)
@@ -843,20 +1041,54 @@ static Status deserialize(void *comp, const char *function, const unsigned char 
         return FAIL("%s: the state is of %s %s (format %u), not of this FMU, " MODEL_IDENTIFIER " " MODEL_GUID
                     " (format %u)", function, theirs.model, theirs.guid, (unsigned)theirs.version,
                     (unsigned)SERIAL_VERSION);
+#ifdef MODEL_SLAVE
+    {
+        const size_t fixed = sizeof theirs + sizeof(State) + sizeof(uint64_t);
+        uint64_t length = 0;
+        if (size >= fixed)
+            memcpy(&length, bytes + fixed - sizeof length, sizeof length);
+        if (size < fixed || length != size - fixed)
+            return FAIL("%s: %s bytes: a state of this FMU has %s and the length of the slave's part that it "
+                        "holds", function, ZU(size), ZU(fixed));
+        blob_size = (size_t)length;
+    }
+#else
     if (size != sizeof theirs + sizeof(State))
         return FAIL("%s: %s bytes: a state of this FMU has %s", function, ZU(size), ZU(sizeof theirs + sizeof(State)));
+#endif
     memcpy(&s, bytes + sizeof theirs, sizeof s);
     if (!check_state(&s, message, sizeof message))
         return FAIL("%s: %s", function, message);
+#ifdef MODEL_SLAVE
+    blob = bytes + sizeof theirs + sizeof s + sizeof(uint64_t);
+    if (model_check_blob(c->model, blob, blob_size, message, sizeof message) != 1)
+        return FAIL("%s: %s", function, message);
+#endif
     if (*state) {
         saved = find_state(*state);
         if (!saved)
             return FAIL("%s: *FMUState is not a state of " MODEL_IDENTIFIER " (NULL for a new one)", function);
-    } else {
-        saved = new_state(c);
-        if (!saved)
-            return FAIL("%s: out of memory", function);
     }
+#ifdef MODEL_SLAVE
+    copy = (unsigned char *)malloc(blob_size ? blob_size : 1);
+    if (!copy)
+        return FAIL("%s: out of memory", function);
+    memcpy(copy, blob, blob_size);
+#endif
+    if (!*state) {
+        saved = new_state(c);
+        if (!saved) {
+#ifdef MODEL_SLAVE
+            free(copy);
+#endif
+            return FAIL("%s: out of memory", function);
+        }
+    }
+#ifdef MODEL_SLAVE
+    free(saved->blob);
+    saved->blob = copy;
+    saved->blob_size = blob_size;
+#endif
     saved->s = s;
     *state = saved;
     return RT_OK;

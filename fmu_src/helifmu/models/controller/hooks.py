@@ -28,8 +28,8 @@ class ControllerHooks(Hooks):
     _OUT_PACK, _OUT_OFF, _OUT = pack(CONTROLLER, ("f_MR3", "t_MR1", "t_MR2", "t_MR3", "f_TR2", "t_TR2"))
     _STATE = struct.Struct(f"{len(STATE_NAMES)}d")
 
-    def __init__(self, resources):
-        super().__init__(resources)
+    def __init__(self, resources, **kwargs):
+        super().__init__(resources, **kwargs)
         self.controller: FlightController | None = None
         self._key = None
 

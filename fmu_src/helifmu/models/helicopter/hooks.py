@@ -26,8 +26,8 @@ class HelicopterHooks(Hooks):
     _U_PACK, _U_OFF, _U = pack(HELICOPTER, STATES[6:])
     _Q7, _U7, _OMEGA = HELICOPTER.vr("q7"), HELICOPTER.vr("u7"), HELICOPTER.vr("omega_MR")
 
-    def __init__(self, resources):
-        super().__init__(resources)
+    def __init__(self, resources, **kwargs):
+        super().__init__(resources, **kwargs)
         self.model: HelicopterModel | None = None
         self._key = None
 

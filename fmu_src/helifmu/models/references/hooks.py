@@ -30,8 +30,8 @@ class ReferencesHooks(Hooks):
     table = REFERENCES
     n_internal = 1
 
-    def __init__(self, resources):
-        super().__init__(resources)
+    def __init__(self, resources, **kwargs):
+        super().__init__(resources, **kwargs)
         self.times, self.rows = read_references(Path(resources) / REFERENCE_FILE)
 
     def _show(self, t):

@@ -1,0 +1,260 @@
+"""The hooks of an exported pythonfmu slave (``helifmu-export``): what ``runtime/python.h``
+and ``runtime/slave.h`` call, over one instance of the slave's ``Fmi2Slave`` subclass.
+
+The runtime (``runtime.h``) keeps the values ``v`` by value reference (Real, Integer and
+Boolean as doubles) and checks every call; this adapter keeps the slave in step with it:
+before each of the slave's methods it pushes the values the host set (through the slave's
+setters, only those that changed), after each it pulls every getter into ``v`` in one pass
+(Strings into :attr:`SlaveAdapter.strings`, as UTF-8). A hook returns ``""`` when done, else
+a message (for ``do_step``: the step is discarded). An exception of the slave's reaches the
+runtime as it is: fmi2Error with its type and text, the interpreter intact.
+
+Standard library only (and pythonfmu, the host's or the one bundled): this module runs inside
+the FMU.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import sys
+
+#: The file in resources/ that says what the build exported.
+SPEC = "helifmu-slave.json"
+TYPES = ("Real", "Integer", "Boolean", "String")
+INT32 = (-2 ** 31, 2 ** 31 - 1)
+
+_classes: dict = {}
+
+
+def slave_type(var) -> str:
+    """The FMI type of a pythonfmu ScalarVariable: the first of :data:`TYPES` in its classes."""
+    for cls in type(var).__mro__:
+        if cls.__name__ in TYPES:
+            return cls.__name__
+    raise TypeError(f"{var!r} is not a pythonfmu Real, Integer, Boolean or String")
+
+
+def load_class(resources: str, spec: dict):
+    """The slave's class from the script in *resources* (imported once per extraction, under
+    a private name); *resources* is put on sys.path after the host's own entries, so that the
+    script finds its project files and, where the host has no pythonfmu, the bundled one."""
+    script = os.path.join(resources, spec["script"])
+    key = (script, spec["class"])
+    if key not in _classes:
+        if resources not in sys.path:
+            sys.path.append(resources)
+        name = f"_helifmu_slave_{abs(hash(script)):x}_{spec['module']}"
+        loader = importlib.util.spec_from_file_location(name, script)
+        module = importlib.util.module_from_spec(loader)
+        sys.modules[name] = module
+        try:
+            loader.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+        _classes[key] = getattr(module, spec["class"])
+    return _classes[key]
+
+
+def _convert(kind: str, x):
+    return {"Real": float, "Integer": int, "Boolean": bool}[kind](x)
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+
+
+class SlaveAdapter:
+    """The runtime's hooks over one slave, made as pythonfmu makes it:
+    ``cls(instance_name=..., resources=..., visible=...)``."""
+
+    def __init__(self, resources: str, instance_name: str = "", visible: bool = False, **kwargs):
+        with open(os.path.join(resources, SPEC), encoding="utf-8") as f:
+            self.spec = json.load(f)
+        self.resources, self.instance_name, self.visible = resources, instance_name, visible
+        self.cls = load_class(resources, self.spec)
+        self.kinds = [kind for _, kind in self.spec["variables"]]
+        self._v = bytearray(8 * len(self.kinds))
+        self._w = bytearray(8)
+        self.v = memoryview(self._v).cast("d")
+        self._new_slave()
+
+    def _new_slave(self):
+        slave = self.cls(instance_name=self.instance_name, resources=self.resources, visible=self.visible)
+        variables = list(slave.vars.values())
+        found = [[v.name, slave_type(v)] for v in variables]
+        if found != self.spec["variables"]:
+            raise RuntimeError(f"{self.spec['class']} registers other variables than when it was exported "
+                               f"({len(found)} instead of {len(self.kinds)}, or other names or types)")
+        self.slave, self.vars = slave, variables
+        self.strings: dict[int, bytearray] = {}
+        self._staged: dict[int, str] = {}
+        self._synced = [0.0] * len(variables)   # what the slave holds, as pulled last
+        self._pull()
+
+    # ---- the slave's values ------------------------------------------------------------
+    def _pull(self, step: bool = False):
+        """Every getter into v (Strings into :attr:`strings`), in one pass; a value that is
+        not of its type is an exception naming the variable. After a step, a Real that is
+        not finite is left to the runtime (fmi2Discard)."""
+        strings = {}
+        for vr, (var, kind) in enumerate(zip(self.vars, self.kinds)):
+            x = var.getter()
+            if kind == "Real":
+                x = float(x)
+                if not step and not math.isfinite(x):
+                    raise ValueError(f"{var.name} = {x!r}: the getter gave a value that is not finite")
+            elif kind == "Integer":
+                if isinstance(x, float) and not x.is_integer() or not INT32[0] <= int(x) <= INT32[1]:
+                    raise ValueError(f"{var.name} = {x!r}: not an fmi2Integer (an integer in the int32 range)")
+                x = float(int(x))
+            elif kind == "Boolean":
+                x = 1.0 if x else 0.0
+            else:
+                text = str(x)
+                if "\0" in text:
+                    raise ValueError(f"{var.name}: a String with a NUL character cannot be passed to the host")
+                strings[vr] = bytearray(text.encode("utf-8") + b"\0")
+                x = 0.0
+            self.v[vr] = x
+        self.strings = strings
+        self._synced = self.v.tolist()
+
+    def _set(self, vr: int, value):
+        var = self.vars[vr]
+        if var.setter is None:
+            raise AttributeError(f"{var.name} has no setter in {self.spec['class']}: it cannot be set")
+        var.setter(value)
+
+    def _push(self):
+        """The values the host set (those that differ from the last pull) into the slave;
+        when a setter raises, those already set are set back."""
+        done = []
+        try:
+            for vr, kind in enumerate(self.kinds):
+                if kind != "String" and not _same(self.v[vr], self._synced[vr]):
+                    self._set(vr, _convert(kind, self.v[vr]))
+                    done.append(vr)
+        except BaseException:
+            for vr in done:
+                try:
+                    self._set(vr, _convert(self.kinds[vr], self._synced[vr]))
+                except Exception:
+                    pass
+            raise
+
+    def _around(self, method, *args, step=False):
+        self._push()
+        result = method(*args)
+        self._pull(step)
+        return result
+
+    # ---- the runtime's hooks -------------------------------------------------------------
+    def update_calculated(self) -> str:
+        self._pull()
+        return ""
+
+    def started(self, start_time: float) -> str:
+        return ""
+
+    def setup_experiment(self, tol_defined: int, tolerance: float, start: float, stop_defined: int,
+                         stop: float) -> str:
+        self._around(self.slave.setup_experiment, start, stop if stop_defined else None,
+                     tolerance if tol_defined else None)
+        return ""
+
+    def enter_initialization_mode(self) -> str:
+        self._around(self.slave.enter_initialization_mode)
+        return ""
+
+    def initialize(self, tolerance: float) -> str:
+        self._around(self.slave.exit_initialization_mode)
+        return ""
+
+    def values_set(self) -> str:
+        self._around(lambda: None)
+        return ""
+
+    tuned = values_set
+
+    def do_step(self, t: float, h: float, tolerance: float) -> str:
+        if self._around(self.slave.do_step, t, h, step=True):
+            return ""
+        return f"{self.spec['class']}.do_step({t!r}, {h!r}) returned {False!r}: the step is not done"
+
+    def terminate(self) -> str:
+        self._around(self.slave.terminate)
+        return ""
+
+    def reset(self) -> str:
+        """fmi2Reset: a new slave, as pythonfmu makes one."""
+        self._new_slave()
+        return ""
+
+    def restored(self, stepping: int, tolerance: float) -> str:
+        return ""
+
+    # ---- Strings ------------------------------------------------------------------------
+    def stage_string(self, vr: int, text: str) -> str:
+        self._staged[vr] = text
+        return ""
+
+    def commit_strings(self, apply: int) -> str:
+        """The staged strings through the setters (all or none), or dropped."""
+        staged, self._staged = self._staged, {}
+        if not apply:
+            return ""
+        old = {vr: self.vars[vr].getter() for vr in staged}
+        try:
+            self._push()
+            for vr, text in staged.items():
+                self._set(vr, text)
+        except BaseException:
+            for vr, text in old.items():
+                try:
+                    self._set(vr, text)
+                except Exception:
+                    pass
+            raise
+        self._pull()
+        return ""
+
+    def get_string(self, vr: int) -> bytearray:
+        return self.strings[vr]
+
+    # ---- FMU states: pythonfmu's own hooks -------------------------------------------------
+    def save_state(self) -> bytearray:
+        return bytearray(self.slave._fmu_state_to_bytes(self.slave._get_fmu_state()))
+
+    def check_state(self, blob: bytearray) -> str:
+        self.slave._fmu_state_from_bytes(bytes(blob))
+        return ""
+
+    def load_state(self, blob: bytearray) -> str:
+        """The slave's state from *blob*; if the slave cannot take it, it is given back the
+        state it had and the exception goes on (the instance stays as it was)."""
+        state = self.slave._fmu_state_from_bytes(bytes(blob))
+        backup = self.slave._get_fmu_state()
+        try:
+            self.slave._set_fmu_state(state)
+            self._pull()
+        except BaseException:
+            try:
+                self.slave._set_fmu_state(backup)
+                self._pull()
+            except Exception:
+                pass
+            raise
+        return ""
+
+    # ---- the slave's log ------------------------------------------------------------------
+    def next_log(self) -> str:
+        """The oldest message of the slave's log_queue as ``"<status digit><text>"``, or ""."""
+        queue = getattr(getattr(self, "slave", None), "log_queue", None)
+        if not queue:
+            return ""
+        message = queue.pop(0)
+        status = int(getattr(message, "status", 0))
+        return f"{min(max(status, 0), 4)}{getattr(message, 'msg', message)}"

@@ -1,0 +1,125 @@
+"""Write the FMU of a pythonfmu slave (build time): ``helifmu-export``'s machinery.
+
+The FMU is the project's runtime (``runtime.h`` under ``fmi2.c``) with ``python.h`` and
+``slave.h`` and a generated ``model.h`` (MODEL_SLAVE: the hooks of
+:class:`helifmu.export.adapter.SlaveAdapter`), compiled for linux64 and win64 as every Python
+FMU of the project (:func:`helifmu.build.fmu.compile_binaries`); its modelDescription.xml is
+:func:`helifmu.build.description.model_description`'s. resources/ holds the script, the
+project files, the helifmu package (as every Python FMU bundles it), pythonfmu's pure-Python
+package with its LICENSE (copied from the installed one: no binaries, no tests) and
+``helifmu-slave.json`` (the script, the class and the variables the build saw).
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+from ..build.description import DEFAULT_EXPERIMENT, content_guid, model_description
+from ..build.fmu import C_RUNTIME, PYTHON_RUNTIME, compile_binaries, find_compilers, python_library, source_tag
+from ..errors import UserError
+from ..models.header import check_parameters, check_state, end, tables
+from ..paths import PACKAGE, RUNTIME
+from .adapter import SPEC
+from .slave import Slave, read_slave
+
+_PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
+#: The names in resources/ that the FMU's own files take.
+RESERVED = ("helifmu", "pythonfmu", SPEC)
+
+
+def pythonfmu_files() -> dict[str, Path]:
+    """``{name under resources/pythonfmu/: file}`` of the installed pythonfmu: its top-level
+    modules (what a slave imports; not its builder's binaries nor its tests) and its LICENSE."""
+    import importlib.metadata
+
+    import pythonfmu
+
+    here = Path(pythonfmu.__file__).parent
+    files = {p.name: p for p in sorted(here.glob("*.py"))}
+    dist = importlib.metadata.distribution("pythonfmu")
+    for f in dist.files or ():
+        if f.name.upper().startswith(("LICENSE", "COPYING")):
+            files[f.name] = Path(dist.locate_file(f))
+    return files
+
+
+def lay_out_resources(root: Path, script: Path, project_files) -> None:
+    """The script and the project files (a file by its name, a folder with its name) in *root*."""
+    root.mkdir(parents=True)
+    shutil.copy(script, root / script.name)
+    for item in map(Path, project_files):
+        if not item.exists():
+            raise UserError(f"--project-files {item}: no such file or folder")
+        target = root / item.name
+        if item.name in RESERVED or target.exists():
+            raise UserError(f"--project-files {item}: resources/{item.name} is taken (by the script or the FMU's "
+                            f"own {', '.join(RESERVED)})")
+        if item.is_dir():
+            shutil.copytree(item, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        else:
+            shutil.copy(item, target)
+
+
+def model_h(slave: Slave, guid: str) -> str:
+    """The FMU's model.h: the tables and rules of its variables, then python.h with MODEL_SLAVE."""
+    tolerance = slave.experiment.get("tolerance", DEFAULT_EXPERIMENT[3])
+    lines = tables(slave.table, slave.name, guid, tolerance, f"the pythonfmu slave {slave.cls.__name__}")
+    lines += [*check_parameters(slave.table), *check_state(), "#define MODEL_SLAVE 1"]
+    return "\n".join([*lines, *end("python", "", ("export.adapter", "SlaveAdapter", source_tag(), 1,
+                                                   python_library()))])
+
+
+def export(script, out_dir=".", project_files=(), class_name: str | None = None, compilers: dict | None = None) -> Path:
+    """Write ``<out_dir>/<ModelName>.fmu`` of the pythonfmu slave in *script*."""
+    import pythonfmu
+
+    from ..paths import FMI_HEADERS
+
+    script, out_dir = Path(script), Path(out_dir)
+    if not out_dir.is_dir():
+        raise UserError(f"-o {out_dir}: no such folder")
+    compilers = find_compilers() if compilers is None else compilers
+    with tempfile.TemporaryDirectory(prefix="helifmu_export_") as tmp:
+        stage = Path(tmp)
+        root = stage / "resources"
+        lay_out_resources(root, script, project_files)
+        slave = read_slave(script, class_name, root)
+        shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
+        (root / "pythonfmu").mkdir()
+        for name, path in pythonfmu_files().items():
+            shutil.copy(path, root / "pythonfmu" / name)
+        spec = {"script": script.name, "module": slave.module, "class": slave.cls.__name__,
+                "variables": [[v.name, v.type] for v in slave.table]}
+        (root / SPEC).write_text(json.dumps(spec, indent=1) + "\n", encoding="utf-8")
+        src = stage / "sources"
+        src.mkdir()
+        c_files = [RUNTIME / f for f in (*C_RUNTIME[2], *PYTHON_RUNTIME, "slave.h")]
+        for f in c_files:
+            shutil.copy(f, src / f.name)
+        resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*"))
+                     if p.is_file() and "__pycache__" not in p.parts}
+        generator = f"C99 runtime, pythonfmu {pythonfmu.__version__} slave {slave.cls.__name__}, Python model"
+
+        def xml_with(guid):
+            return model_description(slave.name, slave.table, slave.description, guid, generator, ("fmi2.c",),
+                                     slave={"info": slave.info, "experiment": slave.experiment})
+
+        guid = content_guid(xml_with(_PLACEHOLDER_GUID), model_h(slave, _PLACEHOLDER_GUID).encode(),
+                            *(f.read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values()))
+        (src / "model.h").write_text(model_h(slave, guid))
+        binaries = compile_binaries(slave.name, "python", src, stage, FMI_HEADERS, compilers, 2)
+        out = out_dir / f"{slave.name}.fmu"
+        tmp_out = out.with_suffix(".tmp")
+        with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml_with(guid))
+            for arc, path in binaries.items():
+                z.write(path, arc)
+            for f in sorted(src.iterdir()):
+                z.write(f, f"sources/{f.name}")
+            for arc, path in resources.items():
+                z.write(path, arc)
+        tmp_out.replace(out)
+    return out
