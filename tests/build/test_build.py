@@ -12,6 +12,7 @@ import pytest
 
 from helifmu.build.fmu import COMPILERS, find_compilers, left_out
 from helifmu.models import every_fmu
+from tests.helpers.phases import EXPORTED
 from tests.helpers import REPO
 
 FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-windows")}
@@ -20,7 +21,8 @@ FOLDERS = {"linux64": ("linux64", "x86_64-linux"), "win64": ("win64", "x86_64-wi
 @pytest.mark.parametrize("platform", list(COMPILERS))
 def test_every_fmu_has_the_binaries_of_each_compiler_found(built, platform):
     fmus = {name: path for name, path in built.items() if path.suffix == ".fmu"}
-    assert len(fmus) == len(every_fmu(None)) == 12   # 8 FMI 2.0, 4 FMI 3.0
+    # 8 FMI 2.0, 4 FMI 3.0, and the exported test slaves (tests/conftest.py)
+    assert len(fmus) == len(every_fmu(None)) + len(EXPORTED) == 12 + len(EXPORTED)
     if not find_compilers()[platform]:
         assert not os.environ.get("CI"), f"CI must install {COMPILERS[platform][1]} (see .ci/run)"
         pytest.skip(left_out(find_compilers())[0])

@@ -128,9 +128,9 @@ class SlaveAdapter:
             raise AttributeError(f"{var.name} has no setter in {self.spec['class']}: it cannot be set")
         var.setter(value)
 
-    def _push(self):
-        """The values the host set (those that differ from the last pull) into the slave;
-        when a setter raises, those already set are set back."""
+    def _push(self) -> list[int]:
+        """The values the host set (those that differ from the last pull) into the slave:
+        their value references; when a setter raises, those already set are set back."""
         done = []
         try:
             for vr, kind in enumerate(self.kinds):
@@ -138,12 +138,17 @@ class SlaveAdapter:
                     self._set(vr, _convert(kind, self.v[vr]))
                     done.append(vr)
         except BaseException:
-            for vr in done:
-                try:
-                    self._set(vr, _convert(self.kinds[vr], self._synced[vr]))
-                except Exception:
-                    pass
+            self._set_back(done)
             raise
+        return done
+
+    def _set_back(self, done):
+        """The variables *done* set back to what the slave had (a refused set changes nothing)."""
+        for vr in done:
+            try:
+                self._set(vr, _convert(self.kinds[vr], self._synced[vr]))
+            except Exception:
+                pass
 
     def _around(self, method, *args, step=False):
         self._push()
@@ -174,7 +179,14 @@ class SlaveAdapter:
         return ""
 
     def values_set(self) -> str:
-        self._around(lambda: None)
+        """After a set: the new values in, every getter out; if a getter raises, the values
+        are set back (the runtime keeps the old ones)."""
+        done = self._push()
+        try:
+            self._pull()
+        except BaseException:
+            self._set_back(done)
+            raise
         return ""
 
     tuned = values_set

@@ -94,12 +94,16 @@ def find_class(module, script: Path, name: str | None = None) -> type:
     return next(iter(own.values()))
 
 
+def _a(word: str) -> str:
+    return f"{'an' if word[0] in 'aeiou' else 'a'} {word}"
+
+
 def _start(var, kind: str, causality: str):
     """The start value through the getter, as pythonfmu reads it, checked for its type."""
     try:
         x = var.getter()
     except Exception as e:
-        raise UserError(f"{var.name}: a {causality} needs a start value, but its getter raised "
+        raise UserError(f"{var.name}: {_a(causality)} needs a start value, but its getter raised "
                         f"{type(e).__name__}: {e}") from e
     if kind == "Real":
         if not isinstance(x, (int, float)) and not hasattr(x, "__float__") or not math.isfinite(float(x)):
@@ -130,15 +134,15 @@ def variable(var) -> Variable:
         raise UserError(f"{name}: an {kind} cannot have variability continuous (FMI 2.0 section 2.2.7: only Real "
                         "variables are continuous; use Fmi2Variability.discrete)")
     if (variability, causality) not in INITIAL:
-        raise UserError(f"{name}: a {causality} cannot have variability {variability} (FMI 2.0 section 2.2.7: a "
-                        f"{causality} is {ALLOWED[causality]})")
+        raise UserError(f"{name}: {_a(causality)} cannot have variability {variability} (FMI 2.0 section 2.2.7: "
+                        f"{_a(causality)} is {ALLOWED[causality]})")
     allowed = INITIAL[variability, causality]
     initial = var.initial.name if var.initial is not None else (allowed[0] if allowed else None)
     if initial is not None and initial not in allowed:
         raise UserError(f"{name}: initial={initial} is not allowed for a {variability} {causality} (FMI 2.0 section "
                         f"2.2.7: {'initial must be one of ' + ', '.join(allowed) if allowed else 'no initial'})")
     if causality in ("parameter", "input") and var.setter is None:
-        raise UserError(f"{name}: a {causality} needs a setter (the attribute did not exist when it was registered, "
+        raise UserError(f"{name}: {_a(causality)} needs a setter (the attribute did not exist when it was registered, "
                         "or pass setter=)")
     needs_start = initial in ("exact", "approx") or causality in ("input", "parameter") or variability == "constant"
     start = _start(var, kind, causality) if needs_start else None
@@ -175,6 +179,9 @@ def read_slave(script: Path, class_name: str | None, resources: Path) -> Slave:
     if not re.fullmatch(r"[A-Za-z_]\w*", name):
         raise UserError(f"{cls.__name__}: modelName {name!r} must be a C identifier (it names the FMU's binary)")
     variables = [variable(v) for v in instance.vars.values()]
+    if not variables:
+        raise UserError(f"{cls.__name__} registers no variable: an exported FMU needs at least one "
+                        "(self.register_variable in __init__)")
     names = [v.name for v in variables]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

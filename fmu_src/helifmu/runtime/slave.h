@@ -81,6 +81,7 @@ static int model_reset(void *m, char *msg, size_t n)
     return call(m, v, w, "reset", msg, n, "()");
 }
 
+#if N_STRINGS
 /* Each string staged, then all set through the slave's setters at once (or none). */
 static int model_set_strings(void *m, double *v, double *w, const unsigned vr[], size_t count, const char *const value[],
                              char *msg, size_t n)
@@ -125,6 +126,8 @@ static int model_get_strings(void *model, const unsigned vr[], size_t count, con
     PyGILState_Release(gil);
     return ok ? 1 : -1;
 }
+
+#endif
 
 /* The slave's state as bytes (_fmu_state_to_bytes of _get_fmu_state), in a malloc'd copy. */
 static int model_save(void *model, unsigned char **blob, size_t *size, char *msg, size_t n)

@@ -1,7 +1,9 @@
 """A slave that fails on request, for the tests of what an exported slave's failures become:
 ``mode`` 1 raises in do_step, 2 makes a getter raise, 3 returns False from do_step, 4 logs a
-warning; an instance named ``raise-in-init...`` raises in __init__."""
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Status, Integer, Real
+warning; an instance named ``raise-in-init...`` raises in __init__; the setter of ``gain``
+refuses a negative one."""
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 
 class Raising(Fmi2Slave):
@@ -15,6 +17,14 @@ class Raising(Fmi2Slave):
         self.register_variable(Integer("mode", causality=Fmi2Causality.input))
         self.register_variable(Real("y", causality=Fmi2Causality.output))
         self.register_variable(Real("z", causality=Fmi2Causality.output, getter=self._z))
+        self.gain = 1.0
+        self.register_variable(Real("gain", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable,
+                                    setter=self._set_gain))
+
+    def _set_gain(self, value):
+        if value < 0:
+            raise ValueError(f"gain = {value}: must not be negative")
+        self.gain = value
 
     def _z(self):
         if self.mode == 2:
