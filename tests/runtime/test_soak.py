@@ -52,12 +52,12 @@ def test_four_threads_each_with_its_own_instance_equal_the_serial_runs(built, ke
     assert isolated(_threads, built[key], unzip, timeout=120) == [True] * 4
 
 
-def _memory(fmu_file, unzip, cycles):
+def _memory(fmu_file, unzip, cycles, start):
     fmu = RawFMU(fmu_file, unzip)
 
     def cycle():
         c = fmu.instantiate()
-        assert fmu.init(c, q3=1.0) == [OK] * 4
+        assert fmu.init(c, **start) == [OK] * 4
         for k in range(10):
             assert fmu.lib.fmi2DoStep(c, k * 0.01, 0.01, 1) == OK
         status, s = fmu.get_state(c)
@@ -79,15 +79,18 @@ def _memory(fmu_file, unzip, cycles):
     return rss_kib() - before
 
 
-@pytest.mark.parametrize("key", KEYS)
-def test_memory_stays_flat_over_instances_steps_and_states(built, key, tmp_path):
+@pytest.mark.parametrize("key, start", [(key, {"q3": 1.0}) for key in KEYS] + [("export/Oscillator", {"k": 2.0})])
+def test_memory_stays_flat_over_instances_steps_and_states(built, key, start, tmp_path):
     """600 instantiate/initialize/step/free cycles, each with 20 FMU states saved,
     serialized and restored: the process grows by less than 128 KiB. Measured here: 4 KiB
     (Python), 20-90 KiB (native; the same after 3000 and 6000 cycles: the allocator, not a
     leak). One leaked state a cycle would be 200 KiB, the 5-9 kB per instance that
-    pythonfmu's library kept 3-5 MiB. benchmarks/soak.py runs the long version."""
+    pythonfmu's library kept 3-5 MiB. benchmarks/soak.py runs the long version. The same for
+    an exported pythonfmu slave (helifmu-export), whose states hold the slave's own part:
+    28 and 32 KiB after 600 and 3000 cycles (90 B a cycle until the adapter broke the cycles
+    of pythonfmu's getters at fmi2FreeInstance)."""
     unzip = extract(str(built[key]), unzipdir=str(tmp_path / "fmu"))
-    growth = in_new_process("tests.runtime.test_soak:_memory", str(built[key]), str(unzip), 600)
+    growth = in_new_process("tests.runtime.test_soak:_memory", str(built[key]), str(unzip), 600, start)
     assert growth < 128, f"{growth} KiB"
 
 

@@ -81,6 +81,17 @@ class SlaveAdapter:
         self.v = memoryview(self._v).cast("d")
         self._new_slave()
 
+    def close(self):
+        """The slave let go: pythonfmu's getters and setters close over their variable and
+        the slave, cycles that only the garbage collector would break; without them the
+        slave is freed now (fmi2FreeInstance, fmi2Reset)."""
+        old = getattr(self, "slave", None)
+        for var in getattr(self, "vars", ()):
+            var.getter = var.setter = None   # each closes over its variable and the slave
+        if old is not None and isinstance(getattr(old, "vars", None), dict):
+            old.vars.clear()
+        self.slave, self.vars = None, []
+
     def _new_slave(self):
         slave = self.cls(instance_name=self.instance_name, resources=self.resources, visible=self.visible)
         variables = list(slave.vars.values())
@@ -88,6 +99,7 @@ class SlaveAdapter:
         if found != self.spec["variables"]:
             raise RuntimeError(f"{self.spec['class']} registers other variables than when it was exported "
                                f"({len(found)} instead of {len(self.kinds)}, or other names or types)")
+        self.close()
         self.slave, self.vars = slave, variables
         self.strings: dict[int, bytearray] = {}
         self._staged: dict[int, str] = {}
@@ -264,7 +276,7 @@ class SlaveAdapter:
     # ---- the slave's log ------------------------------------------------------------------
     def next_log(self) -> str:
         """The oldest message of the slave's log_queue as ``"<status digit><text>"``, or ""."""
-        queue = getattr(getattr(self, "slave", None), "log_queue", None)
+        queue = getattr(self.slave, "log_queue", None)
         if not queue:
             return ""
         message = queue.pop(0)

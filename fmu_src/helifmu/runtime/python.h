@@ -434,6 +434,17 @@ static void model_free(void *model)
         return;
     }
     gil = PyGILState_Ensure();
+#ifdef MODEL_SLAVE
+    { /* the slave let go now, not at the garbage collector's pace (adapter.close) */
+        PyObject *close = PyObject_GetAttrString(m->obj, "close"), *done = NULL;
+        if (close)
+            done = PyObject_CallObject(close, NULL);
+        if (!done)
+            PyErr_Clear();
+        if (close) Py_DecRef(close);
+        if (done) Py_DecRef(done);
+    }
+#endif
     Py_DecRef(m->obj);
     Py_DecRef(m->v);
     Py_DecRef(m->w);
