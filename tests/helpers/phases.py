@@ -22,6 +22,9 @@ STEPPING = {2: "StepComplete", 3: "StepMode"}
 #: What a refused step returns: FMI 2.0 fmi2Discard; FMI 3.0 fmi3Warning, eventHandlingNeeded
 #: false, terminateSimulation true.
 REFUSED_STEP = {2: DISCARD, 3: (WARNING, False, True)}
+#: Start values whose first step of 0.01 s is refused: the plants' (the pitch at the
+#: singularity), the exported oscillator's (tests/export/slaves/oscillator.py: |x| > x_max).
+REFUSING = (dict(q5=1.5707, u5=1.0), dict(x_max=0.5))
 #: The interface argument of :meth:`RawFMU.instantiate` for Model Exchange.
 ME_KIND = {2: 0, 3: "me"}
 
@@ -48,7 +51,7 @@ def into(fmu: RawFMU, phase: str):
         assert enter_initialization(fmu, c) == OK
         return c
     failed = phase == STEP_FAILED[fmu.version]
-    values = dict(q5=1.5707, u5=1.0) if failed else {}
+    values = next(v for v in REFUSING if set(v) <= set(fmu.vr)) if failed else {}
     assert fmu.init(c, **values) == initialized(fmu), fmu.messages()
     if failed:
         got = fmu.step(c, 0.0, 0.01)

@@ -10,7 +10,7 @@ from ctypes import byref, c_bool, c_double, c_int, c_uint32
 import pytest
 from fmpy.fmi2 import fmi2EventInfo
 
-from tests.helpers.phases import EVERY, ME_KIND, STEP_FAILED, enter_initialization, initialized, into
+from tests.helpers.phases import EVERY, EXPORTED, ME_KIND, STEP_FAILED, enter_initialization, initialized, into
 from tests.helpers.raw_host import OK, TERMINATED, RawFMU, isolated, play_call_table
 
 # -- the tables of the standards, per version -------------------------------------------
@@ -153,7 +153,7 @@ def _call_table(fmu_file, unzip_dir):
                            lambda c, function, state: _call(fmu, c, function, state), recover, refusals=REFUSALS[v])
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_the_call_table(built, unzipped, version, key):
     """Every function of the version's table in every phase: refused with an Error status
     and a message naming the function and the phase exactly where the standard (or the

@@ -14,6 +14,7 @@ import pytest
 from fmpy import extract
 
 from helifmu.models import every_fmu, fmu_key
+from tests.helpers.phases import EXPORTED
 from tests.helpers.raw_host import DISCARD, ERROR, OK, WARNING, RawFMU, isolated
 
 FMUS = {2: [fmu_key(m, k) for m, k in every_fmu(2)], 3: [fmu_key(m, k) for m, k in every_fmu(3)]}
@@ -25,7 +26,7 @@ HELICOPTERS = [(v, key) for v, key in EVERY if key.rsplit("/", 1)[-1] in ("Helic
 @pytest.fixture(scope="session")
 def unzipped_letter(built, tmp_path_factory):
     root = tmp_path_factory.mktemp("letter")
-    return {key: extract(str(built[key]), unzipdir=str(root / key.replace("/", "_"))) for _, key in EVERY}
+    return {key: extract(str(built[key]), unzipdir=str(root / key.replace("/", "_"))) for _, key in EVERY + EXPORTED}
 
 
 class Host:
@@ -150,7 +151,7 @@ def _logging(version, fmu_file, unzip_dir):
     return out
 
 
-@pytest.mark.parametrize("version,key", EVERY)
+@pytest.mark.parametrize("version,key", EVERY + EXPORTED)
 def test_log_messages_only_for_categories_that_are_on(built, unzipped_letter, version, key):
     """FMI 3.0: loggingOn = false, no logMessage call at all. FMI 2.0: as the Reference-FMUs,
     loggingOn = false turns off the debug messages only, errors are logged. Both:
@@ -186,7 +187,7 @@ def _stop_time_cs(version, fmu_file, unzip_dir):
     return out
 
 
-@pytest.mark.parametrize("version,key", EVERY)
+@pytest.mark.parametrize("version,key", EVERY + EXPORTED)
 def test_co_simulation_does_not_step_past_stop_time(built, unzipped_letter, version, key):
     r = _run(_stop_time_cs, version, key, built, unzipped_letter)
     assert r["one step past"] == ERROR and r["steps to it"] == [OK] * 5 and r["past it"] == ERROR and r["message"]
@@ -318,7 +319,7 @@ def _instance_names(version, fmu_file, unzip_dir):
     return out
 
 
-@pytest.mark.parametrize("version,key", EVERY)
+@pytest.mark.parametrize("version,key", EVERY + EXPORTED)
 def test_an_empty_blank_or_null_instance_name_is_refused(built, unzipped_letter, version, key):
     r = _run(_instance_names, version, key, built, unzipped_letter)
     for label in ("empty", "blank", "NULL"):
@@ -340,7 +341,8 @@ def _huge_size(version, fmu_file, unzip_dir):
     return status, h.messages()
 
 
-@pytest.mark.parametrize("version,key", [(2, "native/Helicopter"), (3, "fmi3/Helicopter"), (2, "Controller")])
+@pytest.mark.parametrize("version,key", [(2, "native/Helicopter"), (3, "fmi3/Helicopter"), (2, "Controller"),
+                                         *EXPORTED])
 def test_sizes_in_messages_are_printed_in_full(built, unzipped_letter, version, key):
     status, log = _run(_huge_size, version, key, built, unzipped_letter)
     assert status == ERROR and "1099511627776 bytes" in log, log

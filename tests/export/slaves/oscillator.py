@@ -1,6 +1,7 @@
 """A damped oscillator written from pythonfmu's documented API (Fmi2Slave, register_variable,
 do_step): x'' = -k x - c x' + F, explicit semi-implicit Euler in sub-steps; Integer, Boolean and
-String variables beside the Reals."""
+String variables beside the Reals. A step that leaves |x| <= x_max is refused (do_step returns
+False)."""
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 
 
@@ -21,6 +22,7 @@ class Oscillator(Fmi2Slave):
         self.steps = 0
         self.moving = True
         self.label = "oscillator"
+        self.x_max = 1e3
         self.register_variable(Real("k", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable,
                                     description="Stiffness"))
         self.register_variable(Real("c", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
@@ -36,6 +38,8 @@ class Oscillator(Fmi2Slave):
         self.register_variable(Boolean("moving", causality=Fmi2Causality.output))
         self.register_variable(String("status", causality=Fmi2Causality.output,
                                       getter=lambda: f"{self.label}: step {self.steps}"))
+        self.register_variable(Real("x_max", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                    description="The largest |x| a step may reach"))
 
     def do_step(self, current_time, step_size):
         h = step_size / self.substeps
@@ -44,4 +48,4 @@ class Oscillator(Fmi2Slave):
             self.x += h * self.v
         self.steps += 1
         self.moving = abs(self.v) > 1e-3
-        return True
+        return abs(self.x) <= self.x_max
