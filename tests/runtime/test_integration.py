@@ -229,31 +229,36 @@ fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus
 fmi2GetBooleanStatus fmi2GetStringStatus""".split()
 
 
-def test_binaries_export_fmi2_and_link_no_python(helicopter_fmu, tmp_path):
+@pytest.mark.parametrize("key", ["Helicopter", "export/Oscillator"])
+def test_binaries_export_fmi2_and_link_no_python(built, key, tmp_path):
     """linux64 always, win64 where MinGW-w64 is installed (CI installs it): the binary (the
-    project's runtime, no pythonfmu) exports every FMI 2.0 co-simulation function and links
+    project's runtime, no pythonfmu binary: an exported pythonfmu slave bundles only
+    pythonfmu's Python modules) exports every FMI 2.0 co-simulation function and links
     no Python: it looks up the functions of runtime/pyapi.h (the stable ABI) at run time, in
     the process or in the libpython / python3.dll it loads."""
     import zipfile
 
     from helifmu.build.fmu import python_names
-    with zipfile.ZipFile(helicopter_fmu) as z:
+    name = key.rsplit("/", 1)[-1]
+    with zipfile.ZipFile(built[key]) as z:
         names = set(z.namelist())
         z.extractall(tmp_path)
-    assert "binaries/linux64/Helicopter.so" in names and not any("pythonfmu" in n for n in names)
-    lib = str(tmp_path / "binaries/linux64/Helicopter.so")
+    assert f"binaries/linux64/{name}.so" in names
+    assert not any("pythonfmu" in n and not n.startswith("resources/pythonfmu/") or
+                   n.startswith("resources/") and n.endswith((".so", ".dll")) for n in names), names
+    lib = str(tmp_path / f"binaries/linux64/{name}.so")
     nm = subprocess.run(["nm", "-D", "--defined-only", lib], capture_output=True, text=True, check=True).stdout
     assert set(FMI2_FUNCTIONS) <= {line.split()[-1] for line in nm.splitlines()}
     undefined = subprocess.run(["nm", "-D", "--undefined-only", lib], capture_output=True, text=True).stdout
     python = {line.split()[-1] for line in undefined.splitlines() if line.split()[-1].startswith("Py")}
     assert not python, python
-    binary = (tmp_path / "binaries/linux64/Helicopter.so").read_bytes()
+    binary = (tmp_path / f"binaries/linux64/{name}.so").read_bytes()
     assert len(python_names()) >= 20 and all(name.encode() + b"\0" in binary for name in python_names())
     objdump = shutil.which("x86_64-w64-mingw32-objdump")
     if objdump is None:
         assert not os.environ.get("CI"), "CI must install MinGW-w64 (see .ci/run)"
         pytest.skip("MinGW-w64 not installed: no win64 binary")
-    dump = subprocess.run([objdump, "-p", str(tmp_path / "binaries/win64/Helicopter.dll")],
+    dump = subprocess.run([objdump, "-p", str(tmp_path / f"binaries/win64/{name}.dll")],
                           capture_output=True, text=True, check=True).stdout
     assert all(f"] {name}\n" in dump for name in FMI2_FUNCTIONS)
     imported = {line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line}

@@ -94,13 +94,14 @@ def test_the_win64_dll_runs_as_the_linux64_library(built, model, hosts, tmp_path
     assert t_aw == t_al == pytest.approx(1.5)
 
 
-def test_the_python_fmus_win64_dll_loads_without_python_and_says_where_it_looked(built, wine_prefix, tmp_path):
-    """The Python Helicopter's win64 DLL links no Python: under Wine, where no Python is
-    installed, it loads, and fmi2Instantiate fails with one log line naming every place it
-    looked for python3.dll (PYTHONHOME first)."""
+@pytest.mark.parametrize("key", ["Helicopter", "export/Oscillator"])
+def test_the_python_fmus_win64_dll_loads_without_python_and_says_where_it_looked(built, key, wine_prefix, tmp_path):
+    """The Python Helicopter's win64 DLL (and an exported pythonfmu slave's) links no Python:
+    under Wine, where no Python is installed, it loads, and fmi2Instantiate fails with one log
+    line naming every place it looked for python3.dll (PYTHONHOME first)."""
     (tmp_path / "host").mkdir()
     hosts = {**_compile_hosts(tmp_path / "host", 2), "env": wine_prefix}
-    fmu = built["Helicopter"]
+    fmu = built[key]
     unzip = Path(extract(str(fmu), unzipdir=str(tmp_path / "fmu")))
     md = read_model_description(str(fmu))
     env = {**hosts["env"], "PYTHONHOME": "C:\\NoPython"}
