@@ -59,12 +59,13 @@ def test_exceptions_are_errors_with_their_text_and_the_next_instance_works(expor
     status, text = got["do_step raises"]
     assert status == ERROR and "exception in the slave's do_step: ValueError: do_step failed at t = 0.0" in text, text
     status, text = got["getter raises"]   # the getter of z, pulled after the set
-    assert status == ERROR and "fmi2SetInteger" in text and "KeyError" in text and "mode 2" in text, text
+    assert status == ERROR and "fmi2SetInteger" in text and "KeyError" in text and "the getter of z" in text \
+        and "mode 2" in text, text
     status, (level, text), terminated = got["do_step False"]
     assert status == DISCARD and level == DISCARD and "Raising.do_step(0.0, 0.1) returned False" in text
     assert terminated == (OK, 1)
     refused, text, before, accepted, after = got["setter raises"]
-    assert refused == ERROR and "ValueError: gain = -2.0: must not be negative" in text, text
+    assert refused == ERROR and "ValueError: the setter of gain: gain = -2.0: must not be negative" in text, text
     assert before == (OK, [1.0]) and accepted == OK and after == (OK, [3.0])
     status, log = got["log"]
     assert status == OK and (WARNING, "mode 4 at t = 0.0") in log, log

@@ -61,7 +61,7 @@ def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir
     bad = {"empty": b"", "short": blob[:10], "truncated": blob[:-8], "longer": blob + b"\0" * 8,
            "random": os.urandom(len(blob)), "zeros": bytes(len(blob))}
     # the right header with values that cannot be: NaN (the first value, after the 160
-    # bytes of the header of runtime/runtime.h)
+    # bytes of the header of runtime/states.h)
     nan = bytearray(blob)
     struct.pack_into("d", nan, 160, math.nan)
     bad["nan value"] = bytes(nan)

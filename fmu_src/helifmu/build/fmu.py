@@ -24,7 +24,8 @@ from .docs import index_html
 
 #: The C of every FMU by FMI version (the first file is the one to compile), and what the
 #: Python kind adds.
-C_RUNTIME = {2: ("fmi2.c", "runtime.h", "model_exchange.h"), 3: ("fmi3.c", "runtime.h", "model_exchange.h")}
+C_RUNTIME = {2: ("fmi2.c", "runtime.h", "states.h", "model_exchange.h"),
+             3: ("fmi3.c", "runtime.h", "states.h", "model_exchange.h")}
 #: The platform folders of binaries/ by FMI version: (64-bit Linux, 64-bit Windows).
 PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")

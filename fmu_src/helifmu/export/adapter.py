@@ -58,6 +58,17 @@ def load_class(resources: str, spec: dict):
     return _classes[key]
 
 
+def blame(e: BaseException, what: str) -> BaseException:
+    """*e* as an exception of its type whose text starts with *what* (the getter, the setter
+    or the method that raised), or *e* itself where its type cannot be made so."""
+    try:
+        new = type(e)(f"{what}: {e}")
+    except Exception:
+        return e
+    new.__cause__ = e
+    return new
+
+
 def _convert(kind: str, x):
     return {"Real": float, "Integer": int, "Boolean": bool}[kind](x)
 
@@ -113,7 +124,10 @@ class SlaveAdapter:
         not finite is left to the runtime (fmi2Discard)."""
         strings = {}
         for vr, (var, kind) in enumerate(zip(self.vars, self.kinds)):
-            x = var.getter()
+            try:
+                x = var.getter()
+            except Exception as e:
+                raise blame(e, f"the getter of {var.name}") from e
             if kind == "Real":
                 x = float(x)
                 if not step and not math.isfinite(x):
@@ -138,7 +152,10 @@ class SlaveAdapter:
         var = self.vars[vr]
         if var.setter is None:
             raise AttributeError(f"{var.name} has no setter in {self.spec['class']}: it cannot be set")
-        var.setter(value)
+        try:
+            var.setter(value)
+        except Exception as e:
+            raise blame(e, f"the setter of {var.name}") from e
 
     def _push(self) -> list[int]:
         """The values the host set (those that differ from the last pull) into the slave:
@@ -162,9 +179,16 @@ class SlaveAdapter:
             except Exception:
                 pass
 
-    def _around(self, method, *args, step=False):
+    def _around(self, method, *args, step=False, blamed=False):
+        """The values pushed, *method* called, the getters pulled; *blamed*: an exception of
+        the method names it (where the runtime's hook has another name)."""
         self._push()
-        result = method(*args)
+        try:
+            result = method(*args)
+        except Exception as e:
+            if not blamed:
+                raise
+            raise blame(e, f"{self.spec['class']}.{method.__name__}") from e
         self._pull(step)
         return result
 
@@ -187,10 +211,10 @@ class SlaveAdapter:
         return ""
 
     def initialize(self, tolerance: float) -> str:
-        self._around(self.slave.exit_initialization_mode)
+        self._around(self.slave.exit_initialization_mode, blamed=True)
         return ""
 
-    def values_set(self) -> str:
+    def set_and_get(self) -> str:
         """After a set: the new values in, every getter out; if a getter raises, the values
         are set back (the runtime keeps the old ones)."""
         done = self._push()
@@ -201,7 +225,7 @@ class SlaveAdapter:
             raise
         return ""
 
-    tuned = values_set
+    tuned = set_and_get
 
     def do_step(self, t: float, h: float, tolerance: float) -> str:
         if self._around(self.slave.do_step, t, h, step=True):

@@ -60,7 +60,7 @@ static PyObject *call_object(PyModel *m, const char *method, char *msg, size_t n
 
 static int model_values_set(void *m, double *v, double *w, char *msg, size_t n)
 {
-    return call(m, v, w, "values_set", msg, n, "()");
+    return call(m, v, w, "set_and_get", msg, n, "()");
 }
 
 static int model_experiment(void *m, double *v, double *w, int tol_defined, double tol, double start,
