@@ -102,6 +102,9 @@ def _types(fmu_file, unzip_dir):
     check("unknown value reference", lib.fmi2GetInteger(c, (c_uint32 * 1)(99), 1, one()), "value reference 99")
     check("fixed Integer after init", lib.fmi2SetInteger(c, ints("substeps"), 1, one(3)), "fixed parameter")
     check("tunable String after init", lib.fmi2SetString(c, ints("label"), 1, (c_char_p * 1)(b"tuned")))
+    now = (c_char_p * 1)()
+    check("a getter after the set", lib.fmi2GetString(c, ints("status"), 1, now))   # before any step
+    got["status after the set"] = now[0].decode()
     got["step"] = fmu.do_step(c, 0.0, 0.1)
     out = (c_char_p * 2)()
     check("get Strings", lib.fmi2GetString(c, ints("status", "label"), 2, out))
@@ -121,9 +124,10 @@ def test_integer_boolean_and_string_get_and_set_with_their_checks(exported):
     fmu = exported(OSCILLATOR)
     got = isolated(_types, fmu, extract(str(fmu)))
     for label in ("Integer parameter before init", "String parameter", "tunable String after init", "get Strings",
-                  "get Integer", "get Boolean"):
+                  "get Integer", "get Boolean", "a getter after the set"):
         assert got.pop(label) == (OK, True), label
     assert got.pop("init") == [OK] * 4 and got.pop("step") == OK
+    assert got.pop("status after the set") == "tuned: step 0"   # the slave's getter, read after the set
     assert got.pop("strings") == ["tuned: step 1", "tuned"] and got.pop("steps") == 1 and got.pop("moving") == 1
     assert got == {label: (ERROR, True) for label in got}, got
 
@@ -152,8 +156,10 @@ def _states(fmu_file, unzip_dir):
         again.append(fmu.get(d, *names)[1])
     # and back in the first instance, from memory
     assert fmu.lib.fmi2SetFMUstate(c, s) == OK
-    steps = (c_int * 1)()
+    steps, shown = (c_int * 1)(), (c_char_p * 1)()
     fmu.lib.fmi2GetInteger(c, (c_uint32 * 1)(fmu.vr["steps"]), 1, steps)
+    fmu.lib.fmi2GetString(c, (c_uint32 * 1)(fmu.vr["status"]), 1, shown)
+    restored = steps[0], shown[0].decode()   # read now: the FMU keeps the text until its next call
     # a slave part the slave cannot read, and one it cannot take: Error, the instance as it was
     part = blob.rindex(b'{"k"')   # the slave's part: pythonfmu's JSON of its variables, after its length
     assert struct.unpack_from("<Q", blob, part - 8)[0] == len(blob) - part
@@ -170,13 +176,13 @@ def _states(fmu_file, unzip_dir):
     results["still steps"] = fmu.do_step(c, 0.5, 0.1) == OK
     fmu.lib.fmi2FreeInstance(c)
     fmu.lib.fmi2FreeInstance(d)
-    return first, again, steps[0], results
+    return first, again, restored, results
 
 
 def test_fmu_states_and_their_bytes_replay_bit_for_bit_and_bad_parts_are_refused(exported):
     fmu = exported(OSCILLATOR)
     first, again, steps, results = isolated(_states, fmu, extract(str(fmu)))
-    assert first == again and steps == 5
+    assert first == again and steps == (5, "oscillator: step 5")   # the String too, from the slave's state
     assert results["not JSON"][0] == ERROR and "JSONDecodeError" in results["not JSON"][1]
     status, message = results["a text for k"]
     assert status == ERROR and "fmi2SetFMUstate" in message and "ValueError" in message, message
