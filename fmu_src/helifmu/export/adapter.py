@@ -19,6 +19,7 @@ import json
 import math
 import os
 import sys
+from array import array
 
 #: The file in resources/ that says what the build exported.
 SPEC = "helifmu-slave.json"
@@ -87,6 +88,10 @@ class SlaveAdapter:
         self.resources, self.instance_name, self.visible = resources, instance_name, visible
         self.cls = load_class(resources, self.spec)
         self.kinds = [kind for _, kind in self.spec["variables"]]
+        # the Reals, Integers and Booleans the host may set (the runtime refuses the others)
+        self._settable = self.spec["settable"]
+        self._reals, self._integers, self._booleans, self._strings = (
+            [vr for vr, k in enumerate(self.kinds) if k == kind] for kind in TYPES)
         self._v = bytearray(8 * len(self.kinds))
         self._w = bytearray(8)
         self.v = memoryview(self._v).cast("d")
@@ -112,6 +117,7 @@ class SlaveAdapter:
                                f"({len(found)} instead of {len(self.kinds)}, or other names or types)")
         self.close()
         self.slave, self.vars = slave, variables
+
         self.strings: dict[int, bytearray] = {}
         self._staged: dict[int, str] = {}
         self._synced = [0.0] * len(variables)   # what the slave holds, as pulled last
@@ -122,31 +128,36 @@ class SlaveAdapter:
         """Every getter into v (Strings into :attr:`strings`), in one pass; a value that is
         not of its type is an exception naming the variable. After a step, a Real that is
         not finite is left to the runtime (fmi2Discard)."""
+        try:
+            values = [var.getter() for var in self.vars]
+        except Exception:
+            for var in self.vars:   # which one: call them again, one by one
+                try:
+                    var.getter()
+                except Exception as e:
+                    raise blame(e, f"the getter of {var.name}") from e
+            raise
+        out = [0.0] * len(values)
+        for vr in self._reals:
+            out[vr] = x = float(values[vr])
+            if not step and not math.isfinite(x):
+                raise ValueError(f"{self.vars[vr].name} = {x!r}: the getter gave a value that is not finite")
+        for vr in self._integers:
+            x = values[vr]
+            if isinstance(x, float) and not x.is_integer() or not INT32[0] <= int(x) <= INT32[1]:
+                raise ValueError(f"{self.vars[vr].name} = {x!r}: not an fmi2Integer (an integer in the int32 range)")
+            out[vr] = float(int(x))
+        for vr in self._booleans:
+            out[vr] = 1.0 if values[vr] else 0.0
         strings = {}
-        for vr, (var, kind) in enumerate(zip(self.vars, self.kinds)):
-            try:
-                x = var.getter()
-            except Exception as e:
-                raise blame(e, f"the getter of {var.name}") from e
-            if kind == "Real":
-                x = float(x)
-                if not step and not math.isfinite(x):
-                    raise ValueError(f"{var.name} = {x!r}: the getter gave a value that is not finite")
-            elif kind == "Integer":
-                if isinstance(x, float) and not x.is_integer() or not INT32[0] <= int(x) <= INT32[1]:
-                    raise ValueError(f"{var.name} = {x!r}: not an fmi2Integer (an integer in the int32 range)")
-                x = float(int(x))
-            elif kind == "Boolean":
-                x = 1.0 if x else 0.0
-            else:
-                text = str(x)
-                if "\0" in text:
-                    raise ValueError(f"{var.name}: a String with a NUL character cannot be passed to the host")
-                strings[vr] = bytearray(text.encode("utf-8") + b"\0")
-                x = 0.0
-            self.v[vr] = x
+        for vr in self._strings:
+            text = str(values[vr])
+            if "\0" in text:
+                raise ValueError(f"{self.vars[vr].name}: a String with a NUL character cannot be passed to the host")
+            strings[vr] = bytearray(text.encode("utf-8") + b"\0")
+        self.v[:] = array("d", out)
         self.strings = strings
-        self._synced = self.v.tolist()
+        self._synced = out
 
     def _set(self, vr: int, value):
         var = self.vars[vr]
@@ -161,10 +172,11 @@ class SlaveAdapter:
         """The values the host set (those that differ from the last pull) into the slave:
         their value references; when a setter raises, those already set are set back."""
         done = []
+        v, synced = self.v, self._synced
         try:
-            for vr, kind in enumerate(self.kinds):
-                if kind != "String" and not _same(self.v[vr], self._synced[vr]):
-                    self._set(vr, _convert(kind, self.v[vr]))
+            for vr in self._settable:
+                if v[vr] != synced[vr] or not _same(v[vr], synced[vr]):
+                    self._set(vr, _convert(self.kinds[vr], v[vr]))
                     done.append(vr)
         except BaseException:
             self._set_back(done)

@@ -92,7 +92,9 @@ def export(script, out_dir=".", project_files=(), class_name: str | None = None,
         for name, path in pythonfmu_files().items():
             shutil.copy(path, root / "pythonfmu" / name)
         spec = {"script": script.name, "module": slave.module, "class": slave.cls.__name__,
-                "variables": [[v.name, v.type] for v in slave.table]}
+                "variables": [[v.name, v.type] for v in slave.table],
+                "settable": [vr for vr, v in enumerate(slave.table) if v.type != "String" and
+                             v.initial != "calculated" and v.variability != "constant"]}
         (root / SPEC).write_text(json.dumps(spec, indent=1) + "\n", encoding="utf-8")
         src = stage / "sources"
         src.mkdir()
