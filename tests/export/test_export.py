@@ -9,6 +9,7 @@ import json
 import shutil
 import struct
 import subprocess
+import sys
 from ctypes import c_char_p, c_int, c_uint32
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from fmpy import extract
 
 from helifmu.export.slave import import_script
 from tests.export.conftest import SLAVES
-from tests.helpers.raw_host import ERROR, OK, RawFMU, isolated
+from tests.helpers.raw_host import ERROR, OK, RawFMU, in_new_process, isolated
 
 OSCILLATOR = SLAVES / "oscillator.py"
 TOOLS = Path(__file__).resolve().parents[3] / "shared" / "tools"
@@ -74,6 +75,35 @@ def test_fmusim_runs_it_in_a_folder_named_with_a_hash_a_percent_and_umlauts(expo
     expected = _direct(50, 0.01)
     assert len(rows) == len(expected)
     assert all(float(r["x"]) == pytest.approx(e[0], rel=1e-12, abs=1e-15) for r, e in zip(rows, expected))
+
+
+def without_pythonfmu(fmu: str):
+    """In a new process whose pythonfmu is hidden (none on sys.path but the FMU's resources):
+    the oscillator simulated by fmpy, and where its pythonfmu came from."""
+    import importlib.abc
+    import importlib.machinery
+
+    from fmpy import simulate_fmu
+
+    class Hide(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path, target=None):
+            if name != "pythonfmu":
+                return None
+            places = [p for p in sys.path if p.endswith("resources")]
+            spec = importlib.machinery.PathFinder.find_spec(name, places)
+            if spec is None:
+                raise ModuleNotFoundError("no pythonfmu (hidden from this host)")
+            return spec
+
+    sys.meta_path.insert(0, Hide())
+    r = simulate_fmu(fmu, stop_time=0.1, output_interval=0.01)
+    return [float(r["x"][-1]), sys.modules["pythonfmu"].__file__]
+
+
+def test_a_host_without_pythonfmu_uses_the_bundled_one(exported):
+    x, origin = in_new_process("tests.export.test_export:without_pythonfmu", str(exported(OSCILLATOR)))
+    assert x == _direct(10, 0.01)[-1][0]
+    assert origin.endswith("resources/pythonfmu/__init__.py"), origin
 
 
 def _types(fmu_file, unzip_dir):
