@@ -3,7 +3,10 @@ cannot work, each one line naming the variable (or the file) and the rule, exit 
 the traceback only with --debug; --class chooses among several slaves."""
 from __future__ import annotations
 
+import subprocess
+import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -76,6 +79,13 @@ def test_a_mistake_is_one_line_naming_it_and_exit_status_2(case, tmp_path, capsy
     err = capsys.readouterr().err
     assert err.startswith("helifmu-export: ") and err.count("\n") == 1 and words in err, err
     assert not list(tmp_path.glob("*.fmu"))
+
+
+def test_the_command_and_the_module_run():
+    for command in ([sys.executable, "-m", "helifmu.export", "--help"],
+                    [str(Path(sys.executable).parent / "helifmu-export"), "--help"]):
+        r = subprocess.run(command, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0 and "SCRIPT.py" in r.stdout and "--project-files" in r.stdout, r.stderr
 
 
 def test_command_mistakes_and_debug(tmp_path, capsys):

@@ -146,6 +146,9 @@ def _types(fmu_file, unzip_dir):
     check("get Boolean", lib.fmi2GetBoolean(c, ints("moving"), 1, flag))
     got["moving"] = flag[0]
     check("Boolean on a Boolean output", lib.fmi2SetBoolean(c, ints("moving"), 1, one(0)), "calculated")
+    got["reset"] = lib.fmi2Reset(c), fmu.init(c), fmu.get(c, "x")   # a new slave, as pythonfmu makes one
+    lib.fmi2GetInteger(c, ints("steps"), 1, values)
+    got["steps after reset"] = values[0]
     lib.fmi2FreeInstance(c)
     return got
 
@@ -157,6 +160,7 @@ def test_integer_boolean_and_string_get_and_set_with_their_checks(exported):
                   "get Integer", "get Boolean", "a getter after the set"):
         assert got.pop(label) == (OK, True), label
     assert got.pop("init") == [OK] * 4 and got.pop("step") == OK
+    assert got.pop("reset") == (OK, [OK] * 4, (OK, [1.0])) and got.pop("steps after reset") == 0
     assert got.pop("status after the set") == "tuned: step 0"   # the slave's getter, read after the set
     assert got.pop("strings") == ["tuned: step 1", "tuned"] and got.pop("steps") == 1 and got.pop("moving") == 1
     assert got == {label: (ERROR, True) for label in got}, got
