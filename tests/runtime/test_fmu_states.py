@@ -11,7 +11,7 @@ import struct
 import pytest
 from fmpy import extract
 
-from tests.helpers.phases import EVERY, HELICOPTERS, REFUSED_STEP, STEPPING, initialized, into
+from tests.helpers.phases import EVERY, EXPORTED, HELICOPTERS, REFUSED_STEP, STEPPING, initialized, into
 from tests.helpers.raw_host import DISCARD, ERROR, OK, RawFMU, isolated
 
 
@@ -61,7 +61,7 @@ def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir
     bad = {"empty": b"", "short": blob[:10], "truncated": blob[:-8], "longer": blob + b"\0" * 8,
            "random": os.urandom(len(blob)), "zeros": bytes(len(blob))}
     # the right header with values that cannot be: NaN (the first value, after the 160
-    # bytes of the header of runtime/runtime.h)
+    # bytes of the header of runtime/states.h)
     nan = bytearray(blob)
     struct.pack_into("d", nan, 160, math.nan)
     bad["nan value"] = bytes(nan)
@@ -86,7 +86,7 @@ def _states(fmu_file, unzip_dir, other_file, other_dir, twin_file=None, twin_dir
 OTHER = {2: ("native/Controller", "Controller"), 3: ("fmi3/Controller", "fmi3/References")}
 
 
-@pytest.mark.parametrize("version, key", EVERY)
+@pytest.mark.parametrize("version, key", EVERY + EXPORTED)
 def test_fmu_states_bad_foreign_and_freed(built, unzipped, version, key):
     """FMU states as the standards say (freed sets NULL, a given state is reused) and every
     bad one refused with an Error: freed, NULL, garbage, another FMU's (in memory and

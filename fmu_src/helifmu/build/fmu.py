@@ -25,7 +25,8 @@ from .docs import index_html
 
 #: The C of every FMU by FMI version (the first file is the one to compile), and what the
 #: Python kind adds.
-C_RUNTIME = {2: ("fmi2.c", "runtime.h", "model_exchange.h"), 3: ("fmi3.c", "runtime.h", "model_exchange.h")}
+C_RUNTIME = {2: ("fmi2.c", "runtime.h", "states.h", "model_exchange.h"),
+             3: ("fmi3.c", "runtime.h", "states.h", "model_exchange.h")}
 #: The platform folders of binaries/ by FMI version: (64-bit Linux, 64-bit Windows).
 PLATFORMS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 PYTHON_RUNTIME = ("python.h", "pyapi.h", "uri.h")
@@ -89,6 +90,19 @@ def pythonfmu_files() -> dict[str, Path]:
     return files
 
 
+def bundle_package(root: Path) -> None:
+    """Copy into *root* (a Python FMU's resources/) what every Python FMU bundles: the helifmu
+    package's Python files as ``helifmu/`` and pythonfmu's authoring API, with its licence, as
+    ``helifmu/vendor/pythonfmu`` (the project's slaves import it from there; an exported
+    slave's ``import pythonfmu`` finds it when the host has none)."""
+    shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
+    vendor = root / "helifmu" / "vendor"
+    (vendor / "pythonfmu").mkdir(parents=True)
+    (vendor / "__init__.py").write_text('"""What a Python FMU bundles beside helifmu: pythonfmu (its licence in it)."""\n')
+    for name, path in pythonfmu_files().items():
+        shutil.copy(path, vendor / "pythonfmu" / name)
+
+
 def source_tag() -> str:
     """Hash of the bundled package and pythonfmu: the private module name of a Python FMU's code."""
     import hashlib
@@ -143,12 +157,7 @@ def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compil
     resources = {}
     if kind == "python":
         root = stage / "resources"
-        shutil.copytree(PACKAGE, root / "helifmu", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.h"))
-        vendor = root / "helifmu" / "vendor"
-        (vendor / "pythonfmu").mkdir(parents=True)
-        (vendor / "__init__.py").write_text('"""What a Python FMU bundles beside helifmu: pythonfmu (its licence in it)."""\n')
-        for name, path in pythonfmu_files().items():
-            shutil.copy(path, vendor / "pythonfmu" / name)
+        bundle_package(root)
         for option, file_name in model.data:
             shutil.copy(data[option], root / file_name)
         model.slave(str(root))  # a bad data file fails the build, not the FMU
