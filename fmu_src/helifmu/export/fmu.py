@@ -23,7 +23,7 @@ from ..build.fmu import (C_RUNTIME, PYTHON_RUNTIME, bundle_package, compile_bina
                          source_tag)
 from ..errors import UserError
 from ..models.header import check_parameters, check_state, end, tables
-from ..paths import PACKAGE, RUNTIME
+from ..paths import RUNTIME
 from .adapter import SPEC
 from .slave import Slave, read_slave
 
