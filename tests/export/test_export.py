@@ -95,6 +95,8 @@ def without_pythonfmu(fmu: str):
                 raise ModuleNotFoundError("no pythonfmu (hidden from this host)")
             return spec
 
+    for name in [n for n in sys.modules if n == "pythonfmu" or n.startswith("pythonfmu.")]:
+        del sys.modules[name]   # helifmu.models imported it (the source tree's slaves subclass it)
     sys.meta_path.insert(0, Hide())
     r = simulate_fmu(fmu, stop_time=0.1, output_interval=0.01)
     return [float(r["x"][-1]), sys.modules["pythonfmu"].__file__]
