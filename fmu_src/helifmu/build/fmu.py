@@ -144,54 +144,65 @@ def compile_binaries(name: str, kind: str, src: Path, work: Path, fmi_headers: P
     return binaries
 
 
-def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compilers: dict, data: dict) -> Path:
-    """Write the FMU of *model* (:class:`helifmu.models.Model`) in *kind* to *out*."""
-    version = FMI_VERSION[kind]
-    stage = work / f"{model.name}_{kind}"
+def package(out: Path, name: str, kind: str, version: int, stage: Path, c_files, root: Path | None, xml_with,
+            header_with, fmi_headers: Path, compilers: dict, documentation: str | None = None) -> Path:
+    """Write the FMU *out* of model *name* (what build_fmu.py's FMUs and ``helifmu-export``'s
+    are made by): *c_files* and the model.h ``header_with(guid)`` in sources/, compiled
+    (:func:`compile_binaries`); the files under *root* (None: none) in resources/; the
+    modelDescription.xml ``xml_with(guid)``; *documentation* (HTML) as
+    documentation/index.html. The GUID is a hash of everything the FMU is made of, with a
+    placeholder where it goes: the same sources give the same GUID."""
     src = stage / "sources"
-    src.mkdir(parents=True)
-    c_files = (*(RUNTIME / f for f in (*C_RUNTIME[version], *(PYTHON_RUNTIME if kind == "python" else ()))),
-               *(model.native if kind != "python" else ()))
+    src.mkdir(parents=True, exist_ok=True)
     for f in c_files:
         shutil.copy(f, src / f.name)
-    resources = {}
-    if kind == "python":
-        root = stage / "resources"
-        bundle_package(root)
-        for option, file_name in model.data:
-            shutil.copy(data[option], root / file_name)
-        model.slave(str(root))  # a bad data file fails the build, not the FMU
-        resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*")) if p.is_file()}
-    generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
-    description = model.description + ("" if kind == "python" else " (native C99)")
-    table = model.table_of(kind)
-    me = model.derivatives(table) if model.model_exchange(kind) else None
-    # the GUID: a hash of everything the FMU is made of, with a placeholder where it goes
-    sources = C_RUNTIME[version][:1]
-
-    def xml_with(guid):
-        return model_description(model.name, table, description, guid, generator, sources, me, version,
-                                 model.stop_time)
-
-    parts = [xml_with(_PLACEHOLDER_GUID),
-             _header(model, kind, _PLACEHOLDER_GUID, data).encode(),
-             *(f.read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values())]
-    guid = content_guid(*parts)
-    (src / "model.h").write_text(_header(model, kind, guid, data))
-    xml = xml_with(guid)
+    resources = {} if root is None else {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*"))
+                                         if p.is_file() and "__pycache__" not in p.parts}
+    guid = content_guid(xml_with(_PLACEHOLDER_GUID), header_with(_PLACEHOLDER_GUID).encode(),
+                        *(f.read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values()))
+    (src / "model.h").write_text(header_with(guid))
     if version == 3:
-        (src / "buildDescription.xml").write_bytes(build_description(model.name, sources))
-    binaries = compile_binaries(model.name, kind, src, stage, fmi_headers, compilers, version)
+        (src / "buildDescription.xml").write_bytes(build_description(name, C_RUNTIME[version][:1]))
+    binaries = compile_binaries(name, kind, src, stage, fmi_headers, compilers, version)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", xml)
+        z.writestr("modelDescription.xml", xml_with(guid))
         for arc, path in binaries.items():
             z.write(path, arc)
         for f in sorted(src.iterdir()):
             z.write(f, f"sources/{f.name}")
         for arc, path in resources.items():
             z.write(path, arc)
-        z.writestr("documentation/index.html", index_html(model.name, description, table, model.documentation(), kind=kind))
+        if documentation is not None:
+            z.writestr("documentation/index.html", documentation)
     tmp.replace(out)
     return out
+
+
+def build_fmu(model, kind: str, out: Path, work: Path, fmi_headers: Path, compilers: dict, data: dict) -> Path:
+    """Write the FMU of *model* (:class:`helifmu.models.Model`) in *kind* to *out*."""
+    version = FMI_VERSION[kind]
+    stage = work / f"{model.name}_{kind}"
+    c_files = (*(RUNTIME / f for f in (*C_RUNTIME[version], *(PYTHON_RUNTIME if kind == "python" else ()))),
+               *(model.native if kind != "python" else ()))
+    root = None
+    if kind == "python":
+        root = stage / "resources"
+        bundle_package(root)
+        for option, file_name in model.data:
+            shutil.copy(data[option], root / file_name)
+        model.slave(str(root))  # a bad data file fails the build, not the FMU
+    generator = "C99 runtime, Python model" if kind == "python" else "C99 runtime, native model"
+    description = model.description + ("" if kind == "python" else " (native C99)")
+    table = model.table_of(kind)
+    me = model.derivatives(table) if model.model_exchange(kind) else None
+    sources = C_RUNTIME[version][:1]
+
+    def xml_with(guid):
+        return model_description(model.name, table, description, guid, generator, sources, me, version,
+                                 model.stop_time)
+
+    return package(out, model.name, kind, version, stage, c_files, root, xml_with,
+                   lambda guid: _header(model, kind, guid, data), fmi_headers, compilers,
+                   index_html(model.name, description, table, model.documentation(), kind=kind))

@@ -1,33 +1,29 @@
-"""Write the FMU of a pythonfmu slave (build time): ``helifmu-export``'s machinery.
+"""Write the FMU of a pythonfmu slave (build time): ``helifmu-export``.
 
-The FMU is the project's runtime (``runtime.h`` under ``fmi2.c``) with ``python.h`` and
-``slave.h`` and a generated ``model.h`` (MODEL_SLAVE: the hooks of
-:class:`helifmu.export.adapter.SlaveAdapter`), compiled for linux64 and win64 as every Python
-FMU of the project (:func:`helifmu.build.fmu.compile_binaries`); its modelDescription.xml is
+The FMU is made as every Python FMU of the project (:func:`helifmu.build.fmu.package`): the
+project's runtime (``runtime.h`` under ``fmi2.c``) with ``python.h`` and ``slave.h`` and a
+generated ``model.h`` (MODEL_SLAVE: the hooks of :class:`helifmu.export.adapter.SlaveAdapter`),
+compiled for linux64 and win64; its modelDescription.xml is
 :func:`helifmu.build.description.model_description`'s. resources/ holds the script, the
-project files, the helifmu package with pythonfmu's pure-Python package and its LICENSE
-(as every Python FMU bundles them: :func:`helifmu.build.fmu.bundle_package`; no binaries, no
-tests) and
-``helifmu-slave.json`` (the script, the class and the variables the build saw).
+project files, what every Python FMU bundles (:func:`helifmu.build.fmu.bundle_package`: the
+helifmu package, pythonfmu's pure-Python package with its LICENSE; no binaries, no tests)
+and ``helifmu-slave.json`` (the script, the class and the variables the build saw).
 """
 from __future__ import annotations
 
 import json
 import shutil
 import tempfile
-import zipfile
 from pathlib import Path
 
-from ..build.description import DEFAULT_EXPERIMENT, content_guid, model_description
-from ..build.fmu import (C_RUNTIME, PYTHON_RUNTIME, bundle_package, compile_binaries, find_compilers, python_library,
-                         source_tag)
+from ..build.description import DEFAULT_EXPERIMENT, model_description
+from ..build.fmu import C_RUNTIME, PYTHON_RUNTIME, bundle_package, find_compilers, package, python_library, source_tag
 from ..errors import UserError
 from ..models.header import check_parameters, check_state, end, tables
 from ..paths import RUNTIME
 from .adapter import SPEC
 from .slave import Slave, read_slave
 
-_PLACEHOLDER_GUID = "{00000000-0000-0000-0000-000000000000}"
 #: The names in resources/ that the FMU's own files take.
 RESERVED = ("helifmu", "pythonfmu", SPEC)
 
@@ -79,32 +75,12 @@ def export(script, out_dir=".", project_files=(), class_name: str | None = None,
                 "settable": [vr for vr, v in enumerate(slave.table) if v.type != "String" and
                              v.initial != "calculated" and v.variability != "constant"]}
         (root / SPEC).write_text(json.dumps(spec, indent=1) + "\n", encoding="utf-8")
-        src = stage / "sources"
-        src.mkdir()
         c_files = [RUNTIME / f for f in (*C_RUNTIME[2], *PYTHON_RUNTIME, "slave.h")]
-        for f in c_files:
-            shutil.copy(f, src / f.name)
-        resources = {f"resources/{p.relative_to(root).as_posix()}": p for p in sorted(root.rglob("*"))
-                     if p.is_file() and "__pycache__" not in p.parts}
         generator = f"C99 runtime, pythonfmu {pythonfmu.__version__} slave {slave.cls.__name__}, Python model"
 
         def xml_with(guid):
             return model_description(slave.name, slave.table, slave.description, guid, generator, ("fmi2.c",),
                                      slave={"info": slave.info, "experiment": slave.experiment})
 
-        guid = content_guid(xml_with(_PLACEHOLDER_GUID), model_h(slave, _PLACEHOLDER_GUID).encode(),
-                            *(f.read_bytes() for f in c_files), *(p.read_bytes() for p in resources.values()))
-        (src / "model.h").write_text(model_h(slave, guid))
-        binaries = compile_binaries(slave.name, "python", src, stage, FMI_HEADERS, compilers, 2)
-        out = out_dir / f"{slave.name}.fmu"
-        tmp_out = out.with_suffix(".tmp")
-        with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", xml_with(guid))
-            for arc, path in binaries.items():
-                z.write(path, arc)
-            for f in sorted(src.iterdir()):
-                z.write(f, f"sources/{f.name}")
-            for arc, path in resources.items():
-                z.write(path, arc)
-        tmp_out.replace(out)
-    return out
+        return package(out_dir / f"{slave.name}.fmu", slave.name, "python", 2, stage, c_files, root, xml_with,
+                       lambda guid: model_h(slave, guid), FMI_HEADERS, compilers)
