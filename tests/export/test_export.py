@@ -223,3 +223,17 @@ def test_fmu_states_and_their_bytes_replay_bit_for_bit_and_bad_parts_are_refused
     status, message = results["a text for k"]
     assert status == ERROR and "fmi2SetFMUstate" in message and "ValueError" in message, message
     assert results["as it was"] and results["still steps"]
+
+
+def test_omsimulator_runs_the_exported_oscillator(exported, tmp_path):
+    """OpenModelica's OMSimulator, as shipped, in a bare environment (no Python of the host's:
+    the FMU loads a libpython itself): the slave run in Python, to its 12 digits."""
+    from tests.interop.tools import read_csv, run_tool, tool
+
+    oms = tool("HELIFMU_OMSIMULATOR", "omsimulator/bin/OMSimulator")
+    r = run_tool([oms, exported(OSCILLATOR), "--stopTime=0.5", "--stepSize=0.01", "--resultFile=oms.csv"], tmp_path)
+    assert r.returncode == 0 and "error" not in r.stdout.lower(), r.stdout + r.stderr
+    got, expected = read_csv(tmp_path / "oms.csv"), _direct(50, 0.01)
+    assert len(got["x"]) == len(expected)
+    assert got["x"] == pytest.approx([e[0] for e in expected], rel=1e-11, abs=1e-13)
+    assert list(got["steps"]) == [e[2] for e in expected]
