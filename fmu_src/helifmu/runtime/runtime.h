@@ -547,25 +547,36 @@ static Status wrong_type(Instance *c, const char *function, unsigned vr, int typ
                 VAR_TYPE[vr] == TYPE_INTEGER ? "n" : "", TYPE_NAME[VAR_TYPE[vr]], TYPE_NAME[type]);
 }
 
-/* The values of vr[0..n-1], of the variables of *type* (Booleans as 0.0 or 1.0, Integers as
-   doubles: the layer converts them). */
-static Status get_values(void *comp, const char *function, const unsigned vr[], size_t n, double value[], int type)
+/* Whether vr[0..n-1] are all variables of *type* (time is a Real), Error naming the first
+   that is not. */
+static Status readable(Instance *c, const char *function, const unsigned vr[], size_t n, int type)
 {
-    BEGIN(function, MASK_GET);
-    if (!n)
-        return RT_OK;
-    NOT_NULL(function, vr);
-    NOT_NULL(function, value);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_VISIBLE)
             return unknown_vr(c, function, vr[i]);
         if ((vr[i] < N_VARS ? VAR_TYPE[vr[i]] : TYPE_REAL) != type)
             return wrong_type(c, function, vr[i], type);
     }
+    return RT_OK;
+}
+
+/* The values of vr[0..n-1], of the variables of *type* (Booleans as 0.0 or 1.0, Integers as
+   doubles: the layer converts them). */
+static Status get_values(void *comp, const char *function, const unsigned vr[], size_t n, double value[], int type)
+{
+    Status status;
+    BEGIN(function, MASK_GET);
+    if (!n)
+        return RT_OK;
+    NOT_NULL(function, vr);
+    NOT_NULL(function, value);
+    status = readable(c, function, vr, n, type);
+    if (status != RT_OK)
+        return status;
 #ifdef MODEL_EXCHANGE
     for (size_t i = 0; i < n; i++)
         if (vr[i] < N_VARS && DERIVED[vr[i]]) { /* a state derivative: at the present state and inputs */
-            Status status = update_derivatives(c, function);
+            status = update_derivatives(c, function);
             if (status != RT_OK)
                 return status;
             break;
@@ -708,17 +719,15 @@ static Status set_real(void *comp, const char *function, const unsigned vr[], si
 static Status get_strings(void *comp, const char *function, const unsigned vr[], size_t n, const char *value[])
 {
     char message[512];
+    Status status;
     BEGIN(function, MASK_GET);
     if (!n)
         return RT_OK;
     NOT_NULL(function, vr);
     NOT_NULL(function, value);
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_VISIBLE)
-            return unknown_vr(c, function, vr[i]);
-        if ((vr[i] < N_VARS ? VAR_TYPE[vr[i]] : TYPE_REAL) != TYPE_STRING)
-            return wrong_type(c, function, vr[i], TYPE_STRING);
-    }
+    status = readable(c, function, vr, n, TYPE_STRING);
+    if (status != RT_OK)
+        return status;
     if (model_get_strings(c->model, vr, n, value, message, sizeof message) != 1)
         return FAIL("%s: %s", function, message);
     return RT_OK;
