@@ -237,3 +237,20 @@ def test_omsimulator_runs_the_exported_oscillator(exported, tmp_path):
     assert len(got["x"]) == len(expected)
     assert got["x"] == pytest.approx([e[0] for e in expected], rel=1e-11, abs=1e-13)
     assert list(got["steps"]) == [e[2] for e in expected]
+
+
+def test_the_fmu_compliance_checker_finds_no_error(exported, tmp_path):
+    """The FMU Compliance Checker (fmuCheck, on FMI Library, which OpenModelica's FMU import is
+    built on), where HELIFMU_FMUCHECK names one (README: Export your own pythonfmu slave):
+    no error in the modelDescription, and the simulation it runs equals the slave's."""
+    import csv
+
+    from tests.interop.tools import run_tool, tool
+
+    check = tool("HELIFMU_FMUCHECK", "fmuCheck/fmuCheck.linux64")
+    r = run_tool([check, "-h", "0.01", "-s", "0.5", "-o", "out.csv", "-e", "log.txt", exported(OSCILLATOR)], tmp_path)
+    log = (tmp_path / "log.txt").read_text()
+    assert r.returncode == 0 and "\t0 Error(s)" in log and "[ERROR]" not in log, log
+    with open(tmp_path / "out.csv", newline="") as f:
+        x = [float(row["x"]) for row in csv.DictReader(f)]   # a String column too: not read_csv
+    assert x == pytest.approx([e[0] for e in _direct(50, 0.01)], rel=1e-12, abs=1e-15)
