@@ -21,6 +21,7 @@ component at every communication point, named ``Component.variable``.
 """
 from __future__ import annotations
 
+import gc
 import shutil
 import tempfile
 import time as _time
@@ -176,7 +177,14 @@ class Master:
                 if self.references is not None:
                     self.system.play(self.references)
                 engine = self.engine_to_run(real_time)
-                return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time, step_times)
+                # the objects from before the run (the process's modules, an earlier run's
+                # garbage) left out of the collector's passes while it runs: a full pass over
+                # them cost up to 8 ms of a 12 ms run; what the run makes is collected as usual
+                gc.freeze()
+                try:
+                    return self._simulate(engine, start, h, n_steps, progress, sink, every, real_time, step_times)
+                finally:
+                    gc.unfreeze()
             finally:
                 shutil.rmtree(work, ignore_errors=True)
 
