@@ -455,6 +455,25 @@ static void model_free(void *model)
     free(m);
 }
 
+/* The model object's *method* called with the arguments of *fmt* and *ap* (Py_VaBuildValue),
+   the GIL held: a new reference, or NULL and msg says what the exception was. */
+static PyObject *call_method(PyModel *m, const char *method, char *msg, size_t n, const char *fmt, va_list ap)
+{
+    PyObject *fn, *args, *result = NULL;
+    args = Py_VaBuildValue(fmt, ap);
+    fn = args ? PyObject_GetAttrString(m->obj, method) : NULL;
+    if (fn)
+        result = PyObject_CallObject(fn, args);
+    if (!result) {
+        char what[96];
+        snprintf(what, sizeof what, PY_ERROR_WHAT, method);
+        describe_exception(what, msg, n);
+    }
+    if (fn) Py_DecRef(fn);
+    if (args) Py_DecRef(args);
+    return result;
+}
+
 /* Call the hook *method* with the arguments of *fmt* (Py_BuildValue): 1 done, 0 refused
    (msg: its message), -1 an exception (msg: what it was). v and w go in and, when the hook
    is done, come back. */
@@ -462,7 +481,7 @@ static int call(void *model, double *v, double *w, const char *method, char *msg
 {
     PyModel *m = (PyModel *)model;
     PyGILState_STATE gil;
-    PyObject *fn, *args, *result = NULL;
+    PyObject *result;
     int done = -1;
     va_list ap;
     if (!Py_IsInitialized()) {
@@ -473,11 +492,8 @@ static int call(void *model, double *v, double *w, const char *method, char *msg
     memcpy(PyByteArray_AsString(m->v), v, sizeof(double) * N_VARS);
     memcpy(PyByteArray_AsString(m->w), w, sizeof(double) * N_INTERNAL);
     va_start(ap, fmt);
-    args = Py_VaBuildValue(fmt, ap);
+    result = call_method(m, method, msg, n, fmt, ap);
     va_end(ap);
-    fn = args ? PyObject_GetAttrString(m->obj, method) : NULL;
-    if (fn)
-        result = PyObject_CallObject(fn, args);
     if (result) {
         Py_ssize_t len = 0;
         const char *text = PyUnicode_AsUTF8AndSize(result, &len);
@@ -488,16 +504,13 @@ static int call(void *model, double *v, double *w, const char *method, char *msg
         } else if (text) {
             snprintf(msg, n, "%s", text);
             done = 0;
+        } else { /* not a str: a bug of the hook's */
+            char what[96];
+            snprintf(what, sizeof what, PY_ERROR_WHAT, method);
+            describe_exception(what, msg, n);
         }
+        Py_DecRef(result);
     }
-    if (done < 0) {
-        char what[96];
-        snprintf(what, sizeof what, PY_ERROR_WHAT, method);
-        describe_exception(what, msg, n);
-    }
-    if (result) Py_DecRef(result);
-    if (fn) Py_DecRef(fn);
-    if (args) Py_DecRef(args);
     PY_AFTER_CALL(m);
     PyGILState_Release(gil);
     return done;

@@ -39,21 +39,11 @@ static void drain_log(void *model)
 /* adapter.method(args of fmt) as a new reference, or NULL with the exception in msg */
 static PyObject *call_object(PyModel *m, const char *method, char *msg, size_t n, const char *fmt, ...)
 {
-    PyObject *fn, *args, *result = NULL;
+    PyObject *result;
     va_list ap;
     va_start(ap, fmt);
-    args = Py_VaBuildValue(fmt, ap);
+    result = call_method(m, method, msg, n, fmt, ap);
     va_end(ap);
-    fn = args ? PyObject_GetAttrString(m->obj, method) : NULL;
-    if (fn)
-        result = PyObject_CallObject(fn, args);
-    if (!result) {
-        char what[96];
-        snprintf(what, sizeof what, PY_ERROR_WHAT, method);
-        describe_exception(what, msg, n);
-    }
-    if (fn) Py_DecRef(fn);
-    if (args) Py_DecRef(args);
     drain_log(m);
     return result;
 }
